@@ -172,7 +172,8 @@ class Trajectory(ABC):
         t = np.arange(n + 1) * dt
         if t[-1] < self._duration - 1e-12:
             t = np.append(t, self._duration)
-        qs = [self(t, k) for k in range(4)]
+        ta, _ = V.parameter(t, self._duration, "t", "s")
+        qs = list(self._eval_all(ta))
         p = robot.fk(qs[0]) if robot is not None else None
         return SampledTrajectory(t, *qs, p=p)
 
@@ -185,20 +186,47 @@ class Trajectory(ABC):
             return robot.cartesian_velocity(q, self(t, 1))
         raise ValidationError(f"`order` = {order!r}: cartesian() gives position (0) or velocity (1)")
 
+    def _eval_all(self, t: Array) -> Array:
+        """q, q̇, q̈, q⃛ at times ``t`` (N,) at once, shape (4, N, 3) (overridden where
+        one evaluation gives all orders, e.g. path trajectories)."""
+        return np.stack([np.asarray(self._eval(t, k), dtype=float) for k in range(4)])
+
     def dense_times(self, rate: float = 20_000.0) -> Array:
         """The verification grid: uniform at ``rate`` [Hz] plus both sides of every
         breakpoint."""
-        rate = V.positive(rate, "rate")
-        n = max(2, int(math.ceil(self._duration * rate)) + 1)
-        t = np.linspace(0.0, self._duration, n)
-        bp = self.breakpoints
-        eps = 1e-12 * max(1.0, self._duration)
-        extra = np.concatenate([bp, np.clip(bp - eps, 0, self._duration),
-                                np.clip(bp + eps, 0, self._duration)])
+        t, inner, eps = self._dense_parts(rate)
+        extra = np.concatenate([self.breakpoints, np.clip(inner - eps, 0, self._duration),
+                                np.clip(inner + eps, 0, self._duration)])
         return np.unique(np.concatenate([t, extra]))
 
-    def _jumps(self, L: Array) -> dict[tuple[int, int], tuple[float, float]]:
-        """Discontinuities of position, velocity or acceleration at the breakpoints.
+    def _dense_parts(self, rate: float) -> tuple[Array, Array, float]:
+        """Uniform grid at ``rate`` (ends included), the interior breakpoints and the
+        offset ε at which both sides of a breakpoint are sampled."""
+        rate = V.positive(rate, "rate")
+        T = self._duration
+        n = max(2, int(math.ceil(T * rate)) + 1)
+        eps = 1e-12 * max(1.0, T)
+        bp = self.breakpoints
+        return np.linspace(0.0, T, n), bp[(bp > eps) & (bp < T - eps)], eps
+
+    def _dense_jet(self, rate: float) -> tuple[Array, Array, int, int]:
+        """Times and q … q⃛ of the verification, in one evaluation.
+
+        Returns ``(t, E, n, m)``: ``t`` is the uniform grid (``n`` points, 0 and T
+        first and last), then the ``m`` interior breakpoints, then ε before and ε
+        after each of them; ``E`` has shape (4, len(t), 3).
+        """
+        tu, inner, eps = self._dense_parts(rate)
+        T = self._duration
+        t = np.concatenate([tu, inner, np.clip(inner - eps, 0.0, T),
+                            np.clip(inner + eps, 0.0, T)])
+        return t, self._eval_all(t), len(tu), len(inner)
+
+    @staticmethod
+    def _jumps(E: Array, t: Array, n: int, m: int,
+               L: Array) -> dict[tuple[int, int], tuple[float, float]]:
+        """Discontinuities of position, velocity or acceleration at the breakpoints,
+        from the samples of :meth:`_dense_jet`.
 
         A jump of derivative k−1 makes derivative k a Dirac: unbounded.  Returns
         ``{(k, joint): (jump size, time)}`` for k = 1 (velocity) … 3 (jerk).  Interior
@@ -208,35 +236,37 @@ class Trajectory(ABC):
         counts as a jump above ``JUMP_RTOL`` of the lower derivative's limit (round-off
         of the evaluation is orders of magnitude below it).
         """
-        T = self._duration
-        if T <= 0:
-            return {}
-        eps = 1e-12 * max(1.0, T)
-        bp = self.breakpoints
-        inner = bp[(bp > eps) & (bp < T - eps)]
         out: dict[tuple[int, int], tuple[float, float]] = {}
-        scale = {1: JUMP_ATOL_POSITION, 2: JUMP_RTOL * L[0], 3: JUMP_RTOL * L[1]}
+        if t[n - 1] <= 0:
+            return out
+        inner = t[n:n + m]
+        left, right = E[:, n + m:n + 2 * m], E[:, n + 2 * m:n + 3 * m]
+        scale = {1: np.full(3, JUMP_ATOL_POSITION), 2: JUMP_RTOL * np.broadcast_to(L[0], 3),
+                 3: JUMP_RTOL * np.broadcast_to(L[1], 3)}
         for k in (1, 2, 3):
             lower = k - 1
-            if len(inner):
-                d = np.abs(self(inner + eps, lower) - self(inner - eps, lower))
+            if m:
+                d = np.abs(right[lower] - left[lower])
                 for j in range(3):
                     i = int(np.argmax(d[:, j]))
-                    if d[i, j] > np.broadcast_to(scale[k], (3,))[j]:
+                    if d[i, j] > scale[k][j]:
                         out[(k, j)] = (float(d[i, j]), float(inner[i]))
             if lower >= 1:
-                for te in (0.0, T):
-                    v = self(te, 1)
-                    if np.all(np.abs(v) <= JUMP_RTOL * L[0]):
-                        val = np.abs(self(te, lower))
+                for idx in (0, n - 1):
+                    if np.all(np.abs(E[1, idx]) <= JUMP_RTOL * L[0]):
+                        val = np.abs(E[lower, idx])
                         for j in range(3):
-                            if val[j] > np.broadcast_to(scale[k], (3,))[j] and (k, j) not in out:
-                                out[(k, j)] = (float(val[j]), float(te))
+                            if val[j] > scale[k][j] and (k, j) not in out:
+                                out[(k, j)] = (float(val[j]), float(t[idx]))
         return out
 
     def verify(self, limits: "DeltaRobot | Limits", rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
         """Worst ratio of |q̇|, |q̈|, |q⃛| to each limit and the joint-range margin.
+
+        The grid is uniform at ``rate`` plus both sides of every breakpoint, evaluated
+        in one call; a jump of a lower derivative at a breakpoint (or away from rest
+        at an end) makes the higher one unbounded (ratio ``inf``).
 
         Parameters
         ----------
@@ -247,6 +277,13 @@ class Trajectory(ABC):
         joint_range : (float, float), optional
             Overrides the robot's joint range [rad].
         """
+        return self._verify(limits, rate, joint_range)[0]
+
+    def _verify(self, limits: "DeltaRobot | Limits", rate: float,
+                joint_range: tuple[float, float] | None
+                ) -> tuple[VerifyReport, Array, Array, int, int, dict[tuple[int, int], tuple[float, float]], Array]:
+        """:meth:`verify` and its samples ``(report, t, E, n, m, jumps, L)`` for
+        subclasses that report more from the same evaluation."""
         from .robot import DeltaRobot, Limits
         if isinstance(limits, DeltaRobot):
             jr = joint_range or limits.joint_range
@@ -255,13 +292,15 @@ class Trajectory(ABC):
             jr, lim = joint_range, limits
         else:
             raise ValidationError("`limits` must be a DeltaRobot or a Limits")
-        t = self.dense_times(rate)
+        t, E, n, m = self._dense_jet(rate)
         L = lim.as_array()
         ratios: dict[str, list[float]] = {}
         violations = []
-        jumps = self._jumps(L)
+        if not np.all(np.isfinite(E[0])):
+            raise ValidationError("trajectory has a non-finite position")
+        jumps = self._jumps(E, t, n, m, L)
         for k, name in enumerate(QUANTITIES, start=1):
-            val = np.abs(self(t, k))
+            val = np.abs(E[k])
             if not np.all(np.isfinite(val)):
                 raise ValidationError(f"trajectory has a non-finite {name}")
             r = val.max(axis=0) / L[k - 1]
@@ -277,18 +316,17 @@ class Trajectory(ABC):
                     violations.append(f"{name} of joint {j + 1} is {r[j]:.4f} x its limit "
                                       f"at t = {tw:.4f} s")
             ratios[name] = r.tolist()
-        q = self(t, 0)
-        if not np.all(np.isfinite(q)):
-            raise ValidationError("trajectory has a non-finite position")
+        q = E[0]
         margin = math.inf
         if jr is not None:
             margin = float(min((q - jr[0]).min(), (jr[1] - q).min()))
             if margin < 0:
                 violations.append(f"joint range left by {math.degrees(-margin):.3f} deg")
         worst = {k: max(v) for k, v in ratios.items()}
-        return VerifyReport(ratios=ratios, worst=worst, joint_margin=margin,
-                            ok=not violations, samples=len(t), rate=rate,
-                            violations=violations)
+        rep = VerifyReport(ratios=ratios, worst=worst, joint_margin=margin,
+                           ok=not violations, samples=len(t), rate=rate,
+                           violations=violations)
+        return rep, t, E, n, m, jumps, L
 
     # ---------------------------------------------------------------- export
     def to_csv(self, path: str | Path, dt: float = 1e-3, robot: "DeltaRobot | None" = None,

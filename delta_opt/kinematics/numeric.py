@@ -312,51 +312,79 @@ def ik_jet(g: Geometry, P: Array) -> Array:
 
     Notes
     -----
-    Each arm's loop closure is one scalar equation F(θ, p) = a cosθ + b sinθ − c = 0
-    with a, b, c quadratic in p.  Writing every quantity as a truncated Taylor series
-    in s, the coefficient of s^k of F is linear in θ_k with the factor
-    D = ∂F/∂θ = −a sinθ + b cosθ, so θ_k = −F_k|_{θ_k=0} / D, order after order.
-    No finite differences; D → 0 is the serial (type-1) singularity.
+    Each arm's loop closure is one scalar equation F(θ(s), p(s)) = a cosθ + b sinθ − c = 0
+    with a, b linear and c quadratic in p.  Its k-th total derivative is linear in
+    θ⁽ᵏ⁾ with the factor D = ∂F/∂θ = −a sinθ + b cosθ, so θ′, θ″, θ‴ follow order
+    after order from the chain rule written out in closed form (implicit
+    differentiation; no finite differences).  D → 0 is the serial (type-1)
+    singularity.
     """
     P = np.asarray(P, dtype=float)
     if P.shape[0] != 4 or P.shape[-1] != 3:
         raise ValueError(f"`P` must have shape (4, ..., 3), got {P.shape}")
-    fact = np.array([1.0, 1.0, 2.0, 6.0]).reshape((4,) + (1,) * (P.ndim - 1))
-    Pt = P / fact                                        # Taylor coefficients
-    u, v = g.u, g.v
-    x = Pt @ u.T                                         # (4, ..., 3 arms)
-    x[0] += g.r - g.R
-    y = Pt @ v.T
-    z = np.broadcast_to(Pt[..., 2:3], x.shape)
+    lead = P.shape[1:-1]
+    Pf = P.reshape(4, -1, 3)
+    M = Pf.shape[1]
+    if M > JET_CHUNK:
+        out = np.concatenate([_ik_jet_flat(g, Pf[:, i:i + JET_CHUNK])
+                              for i in range(0, M, JET_CHUNK)], axis=1)
+    else:
+        out = _ik_jet_flat(g, Pf)
+    return out.reshape((4,) + lead + (3,))
 
-    def mul(f: Array, h: Array) -> Array:
-        out = np.zeros_like(f * h)
-        for k in range(4):
-            out[k] = sum(f[i] * h[k - i] for i in range(k + 1))
-        return out
 
-    a = -2.0 * g.L * x
-    b = 2.0 * g.L * z
-    c = -(mul(x, x) + mul(y, y) + mul(z, z))
-    c[0] -= g.L**2 - g.l**2
-    theta0 = ik(g, P[0])
-    C, S = np.cos(theta0), np.sin(theta0)
-    D = -a[0] * S + b[0] * C
+#: points per block of ``ik_jet``: its ~60 temporaries of (3, block) stay small enough
+#: to be recycled by the allocator (about 1.6x faster per point than one block of 6000)
+JET_CHUNK = 1536
+
+
+def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
+    """``ik_jet`` of a block Pf (4, M, 3) → (4, M, 3)."""
+    L2 = 2.0 * g.L
+    # arm-local x_i = p·u_i + r − R and its s-derivatives, laid out (4, 3 arms, M) so that
+    # per-point factors broadcast along the last axis (contiguous, fast); y_i = p·v_i
+    # enters only through x_i² + y_i² = |p_xy|² + 2 (r − R) p·u_i + (r − R)²
+    X = g.u @ Pf.transpose(0, 2, 1)
+    x0, x1, x2, x3 = X
+    d = g.r - g.R
+    x0 += d
+    z0, z1, z2, z3 = Pf[..., 2]
+    p0, p1, p2, p3 = Pf
+
+    def dot(a: Array, b: Array) -> Array:
+        return np.einsum("mk,mk->m", a, b)
+
+    # F = a cosθ + b sinθ − c, a = −2Lx, b = 2Lz, c = −(x² + y² + z² + L² − l²):
+    # the derivatives of c, by Leibniz' rule on |p|² and x
+    c1 = -2.0 * (dot(p0, p1) + d * x1)
+    c2 = -2.0 * (dot(p1, p1) + dot(p0, p2) + d * x2)
+    c3 = -2.0 * (3.0 * dot(p1, p2) + dot(p0, p3) + d * x3)
+    # θ itself: the kinked-out root of a cosθ + b sinθ = c (see ``ik_mask``)
+    a0, b0 = (-L2) * x0, L2 * z0
+    c0 = -(dot(p0, p0) + 2.0 * d * (x0 - d) + d * d + g.L**2 - g.l**2)
+    s2 = a0 * a0 + b0 * b0 - c0 * c0
+    if not np.all(s2 >= 0.0):
+        ik(g, Pf[0])                      # raises the error naming the point and arm
+    sq = np.sqrt(s2)
+    theta0 = np.arctan2(b0 * c0 + a0 * sq, a0 * c0 - b0 * sq)
+    LC, LS = L2 * np.cos(theta0), L2 * np.sin(theta0)
+    # H_n = a⁽ⁿ⁾ cosθ + b⁽ⁿ⁾ sinθ, K_n = b⁽ⁿ⁾ cosθ − a⁽ⁿ⁾ sinθ: then
+    # d/ds H_n = H_{n+1} + θ′ K_n, d/ds K_n = K_{n+1} − θ′ H_n, and K_0 = ∂F/∂θ
+    H0 = z0 * LS - x0 * LC
+    H1 = z1 * LS - x1 * LC
+    H2 = z2 * LS - x2 * LC
+    H3 = z3 * LS - x3 * LC
+    D = z0 * LC + x0 * LS
+    K1 = z1 * LC + x1 * LS
+    K2 = z2 * LC + x2 * LS
     bad = np.abs(D) < SINGULAR_TOL * 2.0 * g.L * g.l
     if np.any(bad):
-        _raise_singular(bad, theta0, "serial (type-1)")
-    th = np.zeros_like(a)
-    th[0] = theta0
-    for k in range(1, 4):
-        d = th.copy()
-        d[0] = 0.0
-        d2 = mul(d, d)
-        d3 = mul(d2, d)
-        cosd = -0.5 * d2
-        cosd[0] += 1.0
-        sind = d - d3 / 6.0
-        cos_t = C * cosd - S * sind
-        sin_t = S * cosd + C * sind
-        F = mul(a, cos_t) + mul(b, sin_t) - c
-        th[k] = -F[k] / D
-    return th * fact
+        _raise_singular(bad.T, theta0.T, "serial (type-1)")
+    # F′ = F″ = F‴ = 0, each linear in the highest θ derivative with the factor D
+    iD = -1.0 / D
+    t1 = (H1 - c1) * iD
+    t1sq = t1 * t1
+    t2 = (H2 - c2 + 2.0 * t1 * K1 - t1sq * H0) * iD
+    t3 = (H3 - c3 + 3.0 * (t1 * K2 + t2 * K1 - t1sq * H1 - t1 * t2 * H0)
+          - t1sq * t1 * D) * iD
+    return np.stack([theta0, t1, t2, t3]).transpose(0, 2, 1)

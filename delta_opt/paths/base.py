@@ -294,23 +294,41 @@ class PathTrajectory(Trajectory):
             tc = np.clip(tc - step, 0.0, self.duration)
         return np.unique(np.concatenate([tl, tc]))
 
-    def _eval(self, t: Array, order: int) -> Array:
-        if order == 0:
-            return self.path(np.clip(self.law(t), 0.0, self.path.length), 0)
-        # verify / sample ask for orders 1, 2, 3 at the same times: compute the path's
-        # derivatives (IK jets) and the law once per time array
+    def _s(self, t: Array) -> Array:
+        """s(t) at which the path is evaluated (clipped to the path)."""
+        return np.clip(self.law(t), 0.0, self.path.length)
+
+    def _jet(self, t: Array) -> tuple[Array, Array]:
+        """Path derivatives Q (4, N, 3) at s(t) and the law's ṡ, s̈, s⃛ (3, N, 1),
+        cached for the last time array (``verify``/``sample`` ask for several orders
+        at the same times)."""
         cache = getattr(self, "_cache", None)
         if cache is None or cache[0].shape != t.shape or not np.array_equal(cache[0], t):
-            s = np.clip(self.law(t), 0.0, self.path.length)
             L = np.stack([self.law(t, k) for k in (1, 2, 3)])[..., None]
-            cache = (t.copy(), self.path.derivatives(s), L)
+            cache = (t.copy(), self.path.derivatives(self._s(t)), L)
             self._cache = cache
-        _, Q, (sd, sdd, sddd) = cache
+        return cache[1], cache[2]
+
+    @staticmethod
+    def _compose(Q: Array, L: Array, order: int) -> Array:
+        sd, sdd, sddd = L
+        if order == 0:
+            return Q[0]
         if order == 1:
             return Q[1] * sd
         if order == 2:
             return Q[2] * sd**2 + Q[1] * sdd
         return Q[3] * sd**3 + 3.0 * Q[2] * sd * sdd + Q[1] * sddd
+
+    def _eval(self, t: Array, order: int) -> Array:
+        if order == 0:
+            return self.path(self._s(t), 0)
+        Q, L = self._jet(t)
+        return self._compose(Q, L, order)
+
+    def _eval_all(self, t: Array) -> Array:
+        Q, L = self._jet(t)
+        return np.stack([self._compose(Q, L, k) for k in range(4)])
 
     def cartesian_deviation(self, rate: float = 2000.0) -> float:
         """Largest distance [m] between FK of the trajectory and the Cartesian path

@@ -70,6 +70,13 @@ class Line(CartesianPath):
             return np.broadcast_to(self.tangent, (len(s), 3)).copy()
         return np.zeros((len(s), 3))
 
+    def derivatives(self, s: ArrayLike) -> Array:
+        sa, _ = _param(s, self.length)
+        out = np.zeros((4, len(sa), 3))
+        out[0] = self.start + sa[:, None] * self.tangent
+        out[1] = self.tangent
+        return out
+
     def __repr__(self) -> str:
         return f"Line({self.start.tolist()}, {self.end.tolist()})"
 
@@ -172,6 +179,19 @@ class Arc(CartesianPath):
         if order == 2:
             return k * (-c * self._u - sn * self._v)
         return k * (sn * self._u - c * self._v)
+
+    def derivatives(self, s: ArrayLike) -> Array:
+        sa, _ = _param(s, self.length)
+        phi = sa / self.radius
+        c, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
+        rad = c * self._u + sn * self._v          # unit radial direction
+        tan = c * self._v - sn * self._u          # unit tangent
+        out = np.empty((4, len(sa), 3))
+        out[0] = self.center + self.radius * rad
+        out[1] = tan
+        out[2] = rad * (-1.0 / self.radius)
+        out[3] = tan * (-1.0 / self.radius**2)
+        return out
 
     def __repr__(self) -> str:
         return (f"Arc(center={self.center.tolist()}, radius={self.radius:.6g}, "
@@ -525,6 +545,17 @@ class CompositePath(CartesianPath):
 
     def _apply(self, s: Array, fn, side: str = "right") -> Array:
         k = self.segment_index(s, side)
+        if len(k) > 1 and np.all(k[1:] >= k[:-1]):
+            # sorted (a verification or sampling grid): contiguous runs, no masks
+            cuts = np.flatnonzero(np.diff(k)) + 1
+            starts = np.concatenate([[0], cuts])
+            ends = np.concatenate([cuts, [len(k)]])
+            parts = []
+            for a, b in zip(starts, ends):
+                i = int(k[a])
+                seg = self.segments[i]
+                parts.append(fn(seg, np.clip(s[a:b] - self.offsets[i], 0.0, seg.length)))
+            return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-2)
         out = None
         for i in np.unique(k):
             m = k == i

@@ -65,7 +65,7 @@ from .. import _validate as V
 from ..errors import SolverError, ValidationError
 from ..paths.base import JointPath, PathTrajectory, PiecewiseTimeLaw
 from ..trajectory import VerifyReport
-from ._common import Stopwatch, acceleration_jumps, as_joint_path, checked_options, make_info
+from ._common import Stopwatch, as_joint_path, checked_options, make_info
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..robot import DeltaRobot, Limits
@@ -432,7 +432,6 @@ class ToppraTrajectory(PathTrajectory):
         if len(self.grid) != len(law.breakpoints):
             raise ValidationError(f"`grid` has {len(self.grid)} points, the law "
                                   f"{len(law.breakpoints)} breakpoints")
-        self._cache: list[tuple[Array, Array, Array]] = []
         # the path's breakpoints are grid points (make_grid), hence law breakpoints:
         # then the base class's search for their crossing times is not needed
         bp = np.asarray(path.breakpoints, dtype=float)
@@ -457,32 +456,20 @@ class ToppraTrajectory(PathTrajectory):
     def _eval(self, t: Array, order: int) -> Array:
         if order == 0:
             return self.path(np.clip(self.law(t), 0.0, self.path.length), 0)
-        for c in self._cache:
-            if c[0].shape == t.shape and np.array_equal(c[0], t):
-                break
-        else:
-            Q = self.path.derivatives(self._s(t))
-            L = np.stack([self.law(t, k) for k in (1, 2, 3)])
-            c = (t.copy(), Q, L)
-            self._cache = [c] + self._cache[:3]
-        _, Q, L = c
-        sd, sdd, sddd = L[0][:, None], L[1][:, None], L[2][:, None]
-        if order == 1:
-            return Q[1] * sd
-        if order == 2:
-            return Q[2] * sd**2 + Q[1] * sdd
-        return Q[3] * sd**3 + 3.0 * Q[2] * sd * sdd + Q[1] * sddd
+        return super()._eval(t, order)
 
     def verify(self, limits: Any, rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
-        rep = super().verify(limits, rate, joint_range)
-        lim = _limits_of(limits)
-        t = self.dense_times(rate)
-        self.jerk_within_pieces = float(
-            (np.abs(self(t, 3)).max(axis=0) / np.asarray(lim.max_jerk)).max())
-        jump, tj = acceleration_jumps(self)
+        rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range)
+        self.jerk_within_pieces = float((np.abs(E[3]).max(axis=0) / Lim[2]).max())
+        if m:
+            d = np.abs(E[2, n + 2 * m:n + 3 * m] - E[2, n + m:n + 2 * m]).max(axis=1)
+            i = int(np.argmax(d))
+            jump, tj = float(d[i]), float(t[n + i])
+        else:
+            jump, tj = 0.0, 0.0
         self.acceleration_jump = jump
-        amax = float(np.min(lim.max_acceleration))
+        amax = float(np.min(Lim[1]))
         if jump > 1e-6 * amax and rep.worst["jerk"] < math.inf:
             rep.ratios["jerk"] = [math.inf] * 3
             rep.worst["jerk"] = math.inf
@@ -538,27 +525,56 @@ def _split(grid: Array, intervals: Array, parts: int = 2) -> Array:
     return np.unique(np.concatenate([grid, new.ravel()]))
 
 
-def _midpoint_ratios(path: JointPath, sol: ToppraGrid, limits: Limits, samples: int,
-                     end_ramp: bool) -> tuple[float, float, Array]:
-    """Velocity / acceleration ratios of the constant-s̈ model at m points θ = (j + ½)/m
-    of every interval (m = 16, fewer on fine grids, ≥ 2·samples), i.e. between the
-    constrained sub-samples (where the residual overshoot is), and per interval the
-    time scaling that would fix it, max(1, r_v, √r_a).  The ramp intervals of ``end_ramp`` are left to the
-    dense verification."""
+def _parabola_peak(f: Array) -> Array:
+    """max |p(θ)| on [0, 1] of the parabola through (0, f0), (½, f½), (1, f1).
+
+    ``f`` has shape (3, ...) (the three values first); the vertex counts when it
+    lies inside the interval.
+    """
+    f0, fm, f1 = f
+    a = 2.0 * (f0 + f1 - 2.0 * fm)
+    b = 4.0 * fm - 3.0 * f0 - f1
+    peak = np.maximum(np.abs(f0), np.abs(f1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = -b / (2.0 * a)
+        inside = (a != 0) & (x > 0) & (x < 1)
+        pv = np.abs(np.where(inside, f0 - b * b / (4.0 * np.where(a != 0, a, 1.0)), 0.0))
+    return np.maximum(peak, pv)
+
+
+def _predicted_ratios(path: JointPath, sol: ToppraGrid, limits: Limits, samples: int,
+                      end_ramp: bool) -> tuple[float, float, Array]:
+    """Velocity / acceleration ratios of the constant-s̈ model predicted between the
+    constrained sub-samples, and per interval the time scaling that would fix them,
+    max(1, r_v, √r_a).
+
+    On every sub-interval [θ_j, θ_{j+1}] (θ_j = j / ``samples``, where the limits are
+    imposed) the signed ratios q′ṡ/v and (q′s̈ + q″ṡ²)/a of each joint are taken at
+    both ends and halfway, and the peak of the parabola through the three values is
+    the prediction: the residual between the sub-samples is second order in their
+    spacing, and its peak is generally not halfway (a row is active at one end of
+    the sub-interval only).  A prediction only: the dense verification decides.
+    The ramp intervals of ``end_ramp`` are left to the dense verification.
+    """
     s, sd, u = sol.s, sol.sd, sol.sdd
     N = len(s) - 1
-    m = max(2 * samples, min(16, math.ceil(8000 / N)))
-    theta = (np.arange(m) + 0.5) / m
+    m = 2 * samples
+    theta = np.arange(m + 1) / m
+    th = theta.copy()
+    th[0], th[-1] = _ONE_SIDED, 1.0 - _ONE_SIDED
     d = np.diff(s)
-    sm = s[:-1, None] + theta[None, :] * d[:, None]                        # (N, P)
-    x = sd[:-1, None]**2 + 2.0 * (sm - s[:-1, None]) * u[:, None]
+    sm = s[:-1, None] + th[None, :] * d[:, None]                           # (N, m+1)
+    x = np.maximum(sd[:-1, None]**2 + 2.0 * (sm - s[:-1, None]) * u[:, None], 0.0)
     Q = path.derivatives(sm.ravel())
-    q1 = Q[1].reshape(N, m, 3)
-    q2 = Q[2].reshape(N, m, 3)
+    q1 = Q[1].reshape(N, m + 1, 3)
+    q2 = Q[2].reshape(N, m + 1, 3)
     lim = limits.as_array()
-    xs = np.maximum(x, 0.0)[..., None]
-    rv = (np.abs(q1) * np.sqrt(xs) / lim[0]).max(axis=(1, 2))
-    ra = (np.abs(q1 * u[:, None, None] + q2 * xs) / lim[1]).max(axis=(1, 2))
+    gv = q1 * np.sqrt(x)[..., None] / lim[0]
+    ga = (q1 * u[:, None, None] + q2 * x[..., None]) / lim[1]
+    # (3 values, N, samples, 3 joints): start, middle and end of each sub-interval
+    trip = lambda g: np.stack([g[:, 0:-1:2], g[:, 1::2], g[:, 2::2]])   # noqa: E731
+    rv = _parabola_peak(trip(gv)).max(axis=(1, 2))
+    ra = _parabola_peak(trip(ga)).max(axis=(1, 2))
     if end_ramp:
         rv[[0, -1]] = 0.0
         ra[[0, -1]] = 0.0
@@ -626,7 +642,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         trajectory: toppra's ṡ and s̈ divided by ``time_scale`` and its square),
         ``time_scale``, ``overshoot_iterations`` (refinements and
         re-verifications after the first), ``history``, ``predicted_ratios``
-        (velocity / acceleration ratios at the sub-sample midpoints of the first
+        (velocity / acceleration ratios predicted between the sub-samples of the first
         solve, before any fix),
         ``verified_va`` (velocity, acceleration and joint range hold on the
         dense grid), ``jerk_bounded`` (False when q̈ jumps), ``acceleration_jump``
@@ -677,7 +693,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                 # cheap look between the constrained sub-samples: refine the intervals
                 # whose time scaling would cost more than refine_above, else start from
                 # the exact time scaling with a margin
-                pv, pa, r_iv = _midpoint_ratios(jp, sol, lim, interval_samples,
+                pv, pa, r_iv = _predicted_ratios(jp, sol, lim, interval_samples,
                                                 zero_end_acceleration)
                 if predicted is None:
                     predicted = {"velocity": pv, "acceleration": pa}
