@@ -228,3 +228,64 @@ def test_regularisation_only_costs_time(small, robot):
     tr = plan_casadi_jerk(small, robot, grid=40, regularisation=1e-3)
     assert tr.verify(robot).ok
     assert tr.duration >= t0.duration * (1 - 1e-3)
+
+
+# ------------------------------------------------ warm start between grids
+def test_grid_sizes_form_a_ladder_closed_under_doubling():
+    from delta_opt.planners.casadi_jerk import _grid_size
+    for n in range(9, 3000):
+        g = _grid_size(n)
+        assert n <= g <= 1.25 * n, n
+        assert _grid_size(2 * g) == 2 * g
+        assert _grid_size(g) == g
+    assert [_grid_size(n) for n in (40, 41, 66, 102)] == [40, 48, 80, 112]
+
+
+def test_initial_guess_from_a_law_satisfies_the_continuity_equations(g2, g2_plan):
+    """From the optimum of another grid, the start on nested nodes is that law exactly."""
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess
+    law = g2_plan.law
+    old = np.asarray(g2_plan.info["nodes"])
+    nodes = np.unique(np.concatenate([old, 0.5 * (old[1:] + old[:-1])]))
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(law), np.zeros(len(nodes), bool))
+    ds = np.diff(nodes)
+    sigma = v[:-1] * h + a[:-1] * h**2 / 2 + u * h**3 / 6 + w * h**4 / 24
+    np.testing.assert_allclose(sigma, ds, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(v[1:], v[:-1] + a[:-1] * h + u * h**2 / 2 + w * h**3 / 6,
+                               atol=1e-9 * v.max())
+    np.testing.assert_allclose(np.cumsum(h)[-1], law.duration, rtol=1e-9)
+
+
+def test_start_stretch_brings_a_start_inside_the_limits(g2, g2_plan, robot):
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess, _start_stretch
+    nodes = np.linspace(0.0, g2.length, 97)
+    nodes = np.unique(np.concatenate([nodes, g2.breakpoints]))
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(g2_plan.law),
+                                   np.zeros(len(nodes), bool))
+    anchors = np.full((1, len(h)), 0.5)
+    jets = nlp.anchor_jets(g2, nodes, anchors)
+    lim = robot.limits.as_array()
+    # a start twice as fast breaks the limits; the stretch undoes (at least) that
+    rho = _start_stretch(jets, h / 2, u * 8, w * 16, v * 2, a * 4, anchors, lim, 1)
+    assert rho >= 2.0 - 1e-9
+    h2, u2, w2, v2, a2 = h / 2 * rho, u * 8 / rho**3, w * 16 / rho**4, v * 2 / rho, a * 4 / rho**2
+    assert _start_stretch(jets, h2, u2, w2, v2, a2, anchors, lim, 1) == 1.0
+
+
+def test_duals_carried_to_a_finer_grid_have_its_shape(g2_plan):
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners.casadi_jerk import _map_duals
+    nodes_c, lx, lg = g2_plan._duals
+    nodes = np.linspace(0.0, nodes_c[-1], 161)
+    mx, mg = _map_duals(nodes_c, lx, lg, nodes, 1)
+    lay = nlp.Layout(N=160, m=1)
+    assert mx.shape == (lay.nx,) and mg.shape == (lay.ng * 160,)
+    assert np.all(np.isfinite(mx)) and np.all(np.isfinite(mg))
+    # shared by the new rows of each old interval: the sums over the path are kept
+    # (exactly where every old interval gets a new midpoint)
+    nodes = np.unique(np.concatenate([nodes_c, 0.5 * (nodes_c[1:] + nodes_c[:-1])]))
+    mx, mg = _map_duals(nodes_c, lx, lg, nodes, 1)
+    np.testing.assert_allclose(mg.sum(), lg.sum(), rtol=1e-12)

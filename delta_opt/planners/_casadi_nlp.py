@@ -72,6 +72,11 @@ DEFAULT_IPOPT: dict[str, Any] = {
     # AMD ordering: MUMPS's automatic choice spent 0.28 s per call in the symbolic
     # analysis at N = 816 (more than a whole warm re-solve); AMD 3x less (measured)
     "ipopt.mumps_pivot_order": 0,
+    # no MUMPS (permuting) scaling: the NLP is scaled already (variables by the warm
+    # start, rows by the limits); measured on six benchmark paths at N = 320-640: the
+    # same iterations and optima, 22 % less planning time
+    "ipopt.mumps_scaling": 0,
+    "ipopt.mumps_permuting_scaling": 0,
 }
 
 #: extra options of the solver used to re-solve from a previous optimum
@@ -188,7 +193,7 @@ def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
         s, lay = _CACHE[key]
         return s, lay, False
     solver, lay = _build(N, m, opts, regularisation)
-    if len(_CACHE) >= 16:  # keep memory bounded (an expanded N = 640 NLP is ~10 MB)
+    if len(_CACHE) >= 24:  # keep memory bounded (an expanded N = 640 NLP is ~10 MB)
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (solver, lay)
     return solver, lay, True

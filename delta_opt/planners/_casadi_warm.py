@@ -66,6 +66,8 @@ class Profile:
     s: Array
     v: Array
     a: Array
+    #: the exact law the samples come from, when there is one (a previous optimum)
+    law: PiecewiseTimeLaw | None = None
 
     @property
     def duration(self) -> float:
@@ -89,7 +91,7 @@ class Profile:
         br = law.breakpoints
         t = np.unique(np.concatenate([np.linspace(br[i], br[i + 1], per_piece + 1)
                                       for i in range(len(br) - 1)]))
-        return cls(t, law(t), law(t, 1), law(t, 2))
+        return cls(t, law(t), law(t, 1), law(t, 2), law)
 
 
 # ------------------------------------------------------------------ TOPP-RA warm start

@@ -49,7 +49,8 @@ and placed inside each piece, by equal shares of the measure
 and stops and the tight corners get their nodes.  (Measured on the g2 Adept path: with
 ½ length + ½ time the duration converged to 0.5 % only between grids 320 and 640;
 with the curvature term between 80 and 160.)  With ``grid=None`` the grid starts at
-max(``initial_grid``, 6 per piece) and is doubled (re-placed with the previous
+max(``initial_grid``, 6 per piece), rounded up to a size {4, 5, 6, 7}·2^k (so that
+paths share cached NLPs), and is doubled (re-placed with the previous
 optimum's timing, which also warm-starts the next solve) until the certified duration
 changes by less than ``rtol``; the finer of the last two solutions is returned.  An
 explicit ``grid`` ≥ 160 is warm-started from an (uncertified) solve on a 4x coarser grid
@@ -59,7 +60,14 @@ time 8.4 s → 2.7 s).
 *Warm start.*  TOPP-RA (velocity and acceleration limits, each phase between stops
 rest to rest), made jerk-bounded by averaging ṡ(t) over a moving window (which keeps
 the distance and the rests; see :func:`._casadi_warm.slow_to_limits` for why it is not
-slowed down further).  A feasible but slow start is worse: from the 4-5-6-7 law (5x the
+slowed down further).  From the optimum of another grid (the doubling, or the coarse
+presolve of an explicit grid) the start is that law at the new nodes, exact up to the
+intervals that straddle an old node (:func:`_initial_guess`), with the old multipliers
+carried over (:func:`_map_duals`) for IPOPT's warm start.  Every start is first slowed
+down uniformly in time just enough to hold the limits at the new check points
+(:func:`_start_stretch`): IPOPT starting infeasible at μ = 1e-6 crawled (measured on
+the Adept arc path, seed, N = 320: 37 iterations from the infeasible start, 19 from the
+stretched one; 62 instead of 195 at N = 80 from TOPP-RA on the g2 path).  A feasible but slow start is worse: from the 4-5-6-7 law (5x the
 optimal time on the g2 Adept path) IPOPT needed more than 1000 iterations on a random
 10-point path, from TOPP-RA 175.  On a finer grid of the doubling, the previous
 optimum is the warm start.
@@ -211,7 +219,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     if grid is None:
         # about 6 intervals per piece between breakpoints to start with (measured on the
         # 10-point waypoints path: starting at 40 for its 17 pieces cost two extra levels)
-        n = min(max(initial_grid, 6 * (len(pieces) - 1)), max_grid)
+        n = min(_grid_size(max(initial_grid, 6 * (len(pieces) - 1))), max_grid)
         while n <= max_grid:
             grids.append(n)
             n *= 2
@@ -220,21 +228,23 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     prev: PathTrajectory | None = None
     converged = grid is not None
     change = math.nan
+    duals = None
     if grid is not None and grid >= 4 * _PRESOLVE_MIN:
         # a fine grid from the TOPP-RA guess needs many IPOPT iterations (measured: 119 at
         # N = 640 on the g2 Adept path); from the optimum of a 4x coarser grid, few
-        coarse = max(grid // 4, 2 * (len(pieces) - 1))
+        coarse = max(_grid_size(grid // 4), 2 * (len(pieces) - 1))
         try:
             warm = _solve_grid(path, robot, limits, pieces, stop_s, coarse, prof,
                                check_points, opts, regularisation, 1, certify=False)
             prof = Profile.from_law(warm.law)
+            duals = warm._duals  # type: ignore[attr-defined]
             warm_info["presolve_grid"] = coarse
             warm_info["presolve_iterations"] = warm.info.get("iterations", 0)
         except SolverError:
             warm_info["presolve_grid"] = None   # keep the TOPP-RA guess
     for n in grids:
         traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points, opts,
-                           regularisation, max_certify)
+                           regularisation, max_certify, duals=duals)
         history.append((n, traj.duration))
         if prev is not None:
             change = abs(traj.duration - prev.duration) / traj.duration
@@ -245,6 +255,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         prev = traj
         result = traj
         prof = Profile.from_law(traj.law)
+        duals = traj._duals  # type: ignore[attr-defined]
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged}
@@ -258,6 +269,23 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
 
 
 # ----------------------------------------------------------------------------- helpers
+def _grid_size(n: int) -> int:
+    """The smallest size ≥ n of the form 4·2^k, 5·2^k, 6·2^k or 7·2^k (the adaptive
+    grid's sizes: 40, 48, 56, 64, 80, 96, …, at most 25 % above n).
+
+    The NLP depends only on the grid size and is cached by it; doubling stays on the
+    ladder, so paths with different numbers of pieces share solvers (measured:
+    building one costs 1-7 s at N = 80-816, as much as solving on it).
+    """
+    if n <= 8:
+        return n
+    k = (n - 1).bit_length() - 3          # 2^(k+2) < n <= 2^(k+3)
+    for f in (5, 6, 7, 8):
+        if f * 2**k >= n:
+            return f * 2**k
+    return 8 * 2**k   # unreachable
+
+
 def _int_at_least(value: Any, name: str, lo: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
         raise ValidationError(f"`{name}` = {value!r} must be an integer >= {lo}")
@@ -327,7 +355,39 @@ def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile) -> Array
 
 
 def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array, ...]:
+    """h, u, w, v, a on the grid ``nodes`` from a warm-start profile.
+
+    From an exact law (the optimum of another grid) the times at the nodes are found by
+    Newton on s(t) = s_i, ṡ and s̈ are the law's there, and u, w solve the ṡ and s̈
+    continuity equations of each interval: where an interval lies inside one piece of
+    the old law this is that piece exactly, so the start satisfies the continuity
+    equations up to the position error of intervals that straddle an old node.  Otherwise (TOPP-RA samples) ṡ is taken linear
+    in time between nodes and w = 0."""
     t, v, a = prof.at_s(nodes)
+    law = prof.law
+    if law is not None:
+        T = law.duration
+        for _ in range(30):
+            sd = law(t, 1)
+            f = law(t) - nodes
+            step = np.where(sd > 1e-12 * max(float(sd.max()), 1e-300), f / np.maximum(sd, 1e-300), 0.0)
+            t = np.clip(t - step, 0.0, T)
+            if np.all(np.abs(f) <= 1e-13 * nodes[-1]):
+                break
+        t[0], t[-1] = 0.0, T
+        t = np.maximum.accumulate(t)
+        h = np.diff(t)
+        if np.all(h > 1e-9 * T):
+            v, a = np.maximum(law(t, 1), 0.0), law(t, 2)
+            v[stop_mask] = 0.0
+            a[stop_mask] = 0.0
+            # u, w from the ṡ and s̈ continuity equations of each interval (exact
+            # for an interval inside one piece of the old law, a fit where it straddles)
+            dv = v[1:] - v[:-1] - a[:-1] * h
+            da = a[1:] - a[:-1]
+            w = (da * h / 2.0 - dv) * 12.0 / h**3
+            u = (da - w * h**2 / 2.0) / h
+            return h, u, w, v, a
     v = np.maximum(v, 0.0)
     v[stop_mask] = 0.0
     a[stop_mask] = 0.0
@@ -338,7 +398,29 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     h = np.where(vm > 1e-9 * max(v.max(), 1e-300), 2 * ds / np.maximum(vm, 1e-300), h)
     h = np.maximum(h, 1e-9 * prof.duration)
     u = np.diff(a) / h
-    return h, u, v, a
+    return h, u, np.zeros_like(h), v, a
+
+
+def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array,
+                   anchors: Array, limits: Array, m: int) -> float:
+    """Uniform time stretch ρ ≥ 1 that brings a start inside the limits at the NLP's
+    check points (node, anchors, end of each interval), with 1e-3 to spare:
+    ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r."""
+    N = len(h)
+    J = jets.reshape(N, m + 2, 3, 3)                 # interval, point, order, joint
+    phi = _anchor_fractions(h, u, w, v, a, anchors)  # (m, N)
+    th = np.vstack([np.zeros(N), phi * h, h]).T      # (N, m + 2)
+    V0, A0 = v[:-1, None], a[:-1, None]
+    U, W = u[:, None], w[:, None]
+    sd = (V0 + th * (A0 + th * (U / 2 + th * W / 6)))[..., None]
+    sdd = (A0 + th * (U + th * W / 2))[..., None]
+    sddd = (U + th * W)[..., None]
+    q1, q2, q3 = J[:, :, 0], J[:, :, 1], J[:, :, 2]
+    rv = float((np.abs(q1 * sd) / limits[0]).max())
+    ra = float((np.abs(q2 * sd**2 + q1 * sdd) / limits[1]).max())
+    rj = float((np.abs(q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd) / limits[2]).max())
+    r = max(rv, math.sqrt(ra), math.cbrt(rj))
+    return r * (1.0 + 1e-3) if r > 1.0 - 1e-3 else 1.0
 
 
 def _anchor_fractions(h: Array, u: Array, w: Array, v: Array, a: Array,
@@ -362,14 +444,19 @@ def _anchor_fractions(h: Array, u: Array, w: Array, v: Array, a: Array,
 
 def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops: Array,
                 N: int, prof: Profile, m: int, opts: dict[str, Any],
-                regularisation: float, max_certify: int, certify: bool = True
-                ) -> PathTrajectory:
+                regularisation: float, max_certify: int, certify: bool = True,
+                duals: tuple[Array, Array, Array] | None = None) -> PathTrajectory:
     """One grid: place nodes, solve, certify on the dense grid, tighten where violated
     and re-solve from the previous optimum, until certified (``certify=False``: the
-    first optimum, uncertified, as a warm start only)."""
+    first optimum, uncertified, as a warm start only).
+
+    ``duals`` = (nodes, λ_x, λ_g) of the optimum on another grid: its multipliers,
+    carried over to this grid by :func:`_map_duals`, start the first solve from the
+    warm-start solver (adaptive μ from 1e-6) instead of a cold barrier start.  The
+    optimum is attached to the result as ``traj._duals`` for the next grid."""
     nodes = _place_nodes(path, pieces, N, prof)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
-    h0, u0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
+    h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
     sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
                    max(np.abs(u0).max(), 1e-12)])
     ds = np.diff(nodes)
@@ -388,19 +475,30 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         idx = blk + np.nonzero(stop_mask)[0]
         lbx[idx] = 0.0
         ubx[idx] = 0.0
-    w0 = np.zeros(N)
+    jets = nlp.anchor_jets(path, nodes, anchors)
+    # a start inside the limits: the old optimum breaks them slightly at this grid's new
+    # check points (by ~1 %), the smoothed TOPP-RA profile too; slowed down uniformly in
+    # time (ṡ/ρ, s̈/ρ², s⃛/ρ³) IPOPT begins feasible (measured on the g2 Adept path,
+    # seed: 62 instead of 195 iterations at N = 80 from TOPP-RA, 21 instead of 37 at
+    # N = 320 from the N = 80 optimum)
+    rho = _start_stretch(jets, h0, u0, w0, v0, a0, anchors, limits, m)
+    if rho > 1.0:
+        h0, u0, w0, v0, a0 = h0 * rho, u0 / rho**3, w0 / rho**4, v0 / rho, a0 / rho**2
     phi0 = _anchor_fractions(h0, u0, w0, v0, a0, anchors)
-    x = np.clip(lay.join(h0 / sc[0], u0 / sc[3], w0, v0 / sc[1], a0 / sc[2], phi0), lbx, ubx)
+    x = np.clip(lay.join(h0 / sc[0], u0 / sc[3], w0 * sc[0] / sc[3], v0 / sc[1], a0 / sc[2],
+                         phi0), lbx, ubx)
 
     factors = np.full((3, N), 1.0 - _MARGIN)   # per-interval bound of v, a, j ratios
     gam = np.ones((3, N))
     iterations = 0
     solves = []
     lam: tuple[Array, Array] | None = None
+    if duals is not None:
+        lam = _map_duals(*duals, nodes, m)
     warm_solver = None
     r = np.zeros((3, N))
     traj: PathTrajectory | None = None
-    p = lay.params(ds, anchors, nlp.anchor_jets(path, nodes, anchors), sc, limits)
+    p = lay.params(ds, anchors, jets, sc, limits)
     for rnd in range(1, max_certify + 1):
         lbg, ubg = lay.g_bounds(*factors)
         args: dict[str, Any] = {"x0": x, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
@@ -438,6 +536,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                                   best=_try_traj(path, nodes, x, sc, lay))
             status = status2
         traj = _trajectory(path, nodes, x, sc, lay)
+        traj._duals = (nodes, np.asarray(sol["lam_x"]).ravel(),  # type: ignore[attr-defined]
+                       np.asarray(sol["lam_g"]).ravel())
         if not certify:
             traj.info["iterations"] = iterations
             return traj
@@ -469,6 +569,32 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     raise SolverError(f"limits still exceeded between check points after {max_certify} "
                       f"certify rounds on grid {N} (worst ratio {r.max():.6f})",
                       status="not_certified", best=traj)
+
+
+def _map_duals(nodes_c: Array, lam_x: Array, lam_g: Array, nodes: Array,
+               m: int) -> tuple[Array, Array]:
+    """Multipliers of an optimum on the grid ``nodes_c`` carried over to ``nodes``.
+
+    Every interval of the new grid takes the multipliers of the old interval that
+    contains its midpoint (constraint rows and the bounds of h, u, w, φ), every node
+    those of the nearest old node (bounds of ṡ, s̈), each divided by the number of new
+    intervals (nodes) that share them: a limit active over a stretch of path is held
+    by all the new rows in it, and the objective Σh/N and the per-interval rows make
+    the sum of the multipliers over a stretch grid-independent.  A start for IPOPT's
+    warm start only.
+    """
+    Nc, N = len(nodes_c) - 1, len(nodes) - 1
+    lay_c, lay = nlp.Layout(N=Nc, m=m), nlp.Layout(N=N, m=m)
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    k = np.clip(np.searchsorted(nodes_c, mid, side="right") - 1, 0, Nc - 1)
+    j = np.clip(np.searchsorted(nodes_c, nodes), 1, Nc)
+    j = np.where(np.abs(nodes_c[j - 1] - nodes) <= np.abs(nodes_c[j] - nodes), j - 1, j)
+    rk = 1.0 / np.bincount(k, minlength=Nc)[k]
+    rj = 1.0 / np.bincount(j, minlength=Nc + 1)[j]
+    h, u, w, v, a, phi = lay_c.split(lam_x)
+    lx = lay.join(h[k] * rk, u[k] * rk, w[k] * rk, v[j] * rj, a[j] * rj, phi[:, k] * rk)
+    lg = (lam_g.reshape(Nc, lay_c.ng)[k] * rk[:, None]).ravel()
+    return lx, lg
 
 
 def _run(solver: Any, args: dict[str, Any]) -> tuple[Any, str, int, float]:
