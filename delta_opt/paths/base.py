@@ -65,8 +65,12 @@ class _Curve(ABC):
         return out[0] if scalar else out
 
     def derivatives(self, s: ArrayLike) -> Array:
-        """All four derivatives at once, shape (4, N, 3) (overridden where cheaper)."""
+        """All four derivatives at once, shape (4, N, 3)."""
         sa, _ = _param(s, self.length)
+        return self._derivatives(sa)
+
+    def _derivatives(self, sa: Array) -> Array:
+        """``derivatives`` of a validated 1-D ``sa`` (overridden where cheaper)."""
         return np.stack([self._eval(sa, k) for k in range(4)])
 
 
@@ -296,7 +300,7 @@ class PathTrajectory(Trajectory):
 
     def _s(self, t: Array) -> Array:
         """s(t) at which the path is evaluated (clipped to the path)."""
-        return np.clip(self.law(t), 0.0, self.path.length)
+        return np.clip(self.law._eval(t, 0), 0.0, self.path.length)
 
     def _jet(self, t: Array) -> tuple[Array, Array]:
         """Path derivatives Q (4, N, 3) at s(t) and the law's ṡ, s̈, s⃛ (3, N, 1),
@@ -304,7 +308,7 @@ class PathTrajectory(Trajectory):
         at the same times)."""
         cache = getattr(self, "_cache", None)
         if cache is None or cache[0].shape != t.shape or not np.array_equal(cache[0], t):
-            L = np.stack([self.law(t, k) for k in (1, 2, 3)])[..., None]
+            L = np.stack([self.law._eval(t, k) for k in (1, 2, 3)])[..., None]
             cache = (t.copy(), self.path.derivatives(self._s(t)), L)
             self._cache = cache
         return cache[1], cache[2]

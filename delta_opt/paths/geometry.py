@@ -70,8 +70,7 @@ class Line(CartesianPath):
             return np.broadcast_to(self.tangent, (len(s), 3)).copy()
         return np.zeros((len(s), 3))
 
-    def derivatives(self, s: ArrayLike) -> Array:
-        sa, _ = _param(s, self.length)
+    def _derivatives(self, sa: Array) -> Array:
         out = np.zeros((4, len(sa), 3))
         out[0] = self.start + sa[:, None] * self.tangent
         out[1] = self.tangent
@@ -180,8 +179,7 @@ class Arc(CartesianPath):
             return k * (-c * self._u - sn * self._v)
         return k * (sn * self._u - c * self._v)
 
-    def derivatives(self, s: ArrayLike) -> Array:
-        sa, _ = _param(s, self.length)
+    def _derivatives(self, sa: Array) -> Array:
         phi = sa / self.radius
         c, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
         rad = c * self._u + sn * self._v          # unit radial direction
@@ -401,8 +399,7 @@ class QuinticBezierBlend(CartesianPath):
             return self._poly(0, self.u_of_s(s))
         return self._jets(s)[order]
 
-    def derivatives(self, s: ArrayLike) -> Array:
-        sa, _ = _param(s, self.length)
+    def _derivatives(self, sa: Array) -> Array:
         return self._jets(sa)
 
     @classmethod
@@ -573,11 +570,11 @@ class CompositePath(CartesianPath):
             return np.zeros((0, 3))
         return self._apply(s, lambda seg, u: seg._eval(u, order))
 
-    def derivatives(self, s: ArrayLike) -> Array:
-        sa, _ = _param(s, self.length)
+    def _derivatives(self, sa: Array) -> Array:
         if len(sa) == 0:
             return np.zeros((4, 0, 3))
-        return self._apply(sa, lambda seg, u: seg.derivatives(u))
+        # the local parameters are clipped to each segment already: no re-validation
+        return self._apply(sa, lambda seg, u: seg._derivatives(u))
 
     def evaluate(self, s: ArrayLike, order: int = 0, side: str = "right") -> Array:
         """Like ``path(s, order)`` but with the chosen one-sided limit at the joins."""

@@ -252,6 +252,8 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
 
     class _IntervalConstraint(LinearConstraint):  # type: ignore[misc]
         stops = corners
+        #: q′, q″ at the sub-samples (N, samples + 1, 3), reused by the prediction
+        jets = (q1, q2)
 
         def __init__(self) -> None:
             super().__init__()
@@ -348,7 +350,8 @@ def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
     x = sd**2
     sdd = (x[1:] - x[:-1]) / (2.0 * np.diff(gp))
     return ToppraGrid(s=gp, sd=sd, sdd=sdd, status=status, solve_time=sw.elapsed,
-                      meta={"interval_samples": interval_samples, "limit_scale": limit_scale})
+                      meta={"interval_samples": interval_samples, "limit_scale": limit_scale,
+                            "jets": cons.jets})
 
 
 # --------------------------------------------------------------------- time law
@@ -451,7 +454,7 @@ class ToppraTrajectory(PathTrajectory):
         k = np.clip(np.searchsorted(tb, t, side="right") - 1, 0, len(tb) - 2)
         lo, hi = self.grid[k], self.grid[k + 1]
         eps = _ONE_SIDED * (hi - lo)
-        return np.clip(self.law(t), lo + eps, hi - eps)
+        return np.clip(self.law._eval(t, 0), lo + eps, hi - eps)
 
     def _eval(self, t: Array, order: int) -> Array:
         if order == 0:
@@ -565,9 +568,19 @@ def _predicted_ratios(path: JointPath, sol: ToppraGrid, limits: Limits, samples:
     d = np.diff(s)
     sm = s[:-1, None] + th[None, :] * d[:, None]                           # (N, m+1)
     x = np.maximum(sd[:-1, None]**2 + 2.0 * (sm - s[:-1, None]) * u[:, None], 0.0)
-    Q = path.derivatives(sm.ravel())
-    q1 = Q[1].reshape(N, m + 1, 3)
-    q2 = Q[2].reshape(N, m + 1, 3)
+    q1 = np.empty((N, m + 1, 3))
+    q2 = np.empty((N, m + 1, 3))
+    jets = sol.meta.get("jets")
+    if jets is not None and jets[0].shape == (N, samples + 1, 3):
+        # the sub-samples are the constraint's points: only the midpoints are new
+        q1[:, 0::2], q2[:, 0::2] = jets
+        Q = path.derivatives(sm[:, 1::2].ravel())
+        q1[:, 1::2] = Q[1].reshape(N, samples, 3)
+        q2[:, 1::2] = Q[2].reshape(N, samples, 3)
+    else:
+        Q = path.derivatives(sm.ravel())
+        q1[:] = Q[1].reshape(N, m + 1, 3)
+        q2[:] = Q[2].reshape(N, m + 1, 3)
     lim = limits.as_array()
     gv = q1 * np.sqrt(x)[..., None] / lim[0]
     ga = (q1 * u[:, None, None] + q2 * x[..., None]) / lim[1]
@@ -619,7 +632,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         Path velocity ṡ at the ends [path unit/s] (0: rest to rest).
     interval_samples : int, optional
         Sub-intervals per grid interval at which the limits are imposed; default
-        round(800 / N) clipped to 1…4 (4 on a 200-interval grid, 1 on 800).
+        round(400 / N) clipped to 1…4 (2 on a 200-interval grid, 1 from 267).
     refine_above : float
         Intervals whose overshoot predicted between the sub-samples would cost
         more than this fraction of time if fixed by time scaling are quartered and
@@ -661,8 +674,9 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         jp = as_joint_path(path, robot)
         gp = make_grid(jp, grid)
         if interval_samples is None:
-            # sub-sample spacing about L/800: the LP rows grow with the samples
-            interval_samples = int(min(4, max(1, round(800 / (len(gp) - 1)))))
+            # sub-sample spacing about L/400 (measured on the Adept paths: 4 instead of
+            # 2 samples at N = 200 gained < 0.01 % of duration at 10 % more planning time)
+            interval_samples = int(min(4, max(1, round(400 / (len(gp) - 1)))))
         if isinstance(interval_samples, bool) or not isinstance(interval_samples, (int, np.integer)) \
                 or interval_samples < 1:
             raise ValidationError(f"`interval_samples` = {interval_samples!r} must be an int >= 1")
