@@ -404,8 +404,8 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
 def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array,
                    anchors: Array, limits: Array, m: int) -> float:
     """Uniform time stretch ρ ≥ 1 that brings a start inside the limits at the NLP's
-    check points (node, anchors, end of each interval), with 1e-3 to spare:
-    ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r."""
+    check points (node, anchors, end of each interval): 1 if it is inside, else
+    ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r (1e-3 to spare)."""
     N = len(h)
     J = jets.reshape(N, m + 2, 3, 3)                 # interval, point, order, joint
     phi = _anchor_fractions(h, u, w, v, a, anchors)  # (m, N)
@@ -420,7 +420,7 @@ def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array
     ra = float((np.abs(q2 * sd**2 + q1 * sdd) / limits[1]).max())
     rj = float((np.abs(q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd) / limits[2]).max())
     r = max(rv, math.sqrt(ra), math.cbrt(rj))
-    return r * (1.0 + 1e-3) if r > 1.0 - 1e-3 else 1.0
+    return r * (1.0 + 1e-3) if r > 1.0 else 1.0
 
 
 def _anchor_fractions(h: Array, u: Array, w: Array, v: Array, a: Array,
@@ -457,10 +457,19 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     nodes = _place_nodes(path, pieces, N, prof)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
     h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
-    sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
-                   max(np.abs(u0).max(), 1e-12)])
     ds = np.diff(nodes)
     anchors = np.tile((np.arange(1, m + 1) / (m + 1))[:, None], (1, N))
+    jets = nlp.anchor_jets(path, nodes, anchors)
+    # a start inside the limits: the old optimum breaks them slightly at this grid's new
+    # check points (by ~1 %), the smoothed TOPP-RA profile more; slowed down uniformly in
+    # time (ṡ/ρ, s̈/ρ², s⃛/ρ³) IPOPT begins feasible (measured on the g2 Adept path,
+    # seed: 62 instead of 195 iterations at N = 80 from TOPP-RA, 21 instead of 37 at
+    # N = 320 from the N = 80 optimum).  The variable scales follow the stretched start.
+    rho = _start_stretch(jets, h0, u0, w0, v0, a0, anchors, limits, m)
+    if rho > 1.0:
+        h0, u0, w0, v0, a0 = h0 * rho, u0 / rho**3, w0 / rho**4, v0 / rho, a0 / rho**2
+    sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
+                   max(np.abs(u0).max(), 1e-12)])
 
     tb = time.perf_counter()
     solver, lay, built = nlp.get_solver(N, m, opts, regularisation)
@@ -475,15 +484,6 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         idx = blk + np.nonzero(stop_mask)[0]
         lbx[idx] = 0.0
         ubx[idx] = 0.0
-    jets = nlp.anchor_jets(path, nodes, anchors)
-    # a start inside the limits: the old optimum breaks them slightly at this grid's new
-    # check points (by ~1 %), the smoothed TOPP-RA profile too; slowed down uniformly in
-    # time (ṡ/ρ, s̈/ρ², s⃛/ρ³) IPOPT begins feasible (measured on the g2 Adept path,
-    # seed: 62 instead of 195 iterations at N = 80 from TOPP-RA, 21 instead of 37 at
-    # N = 320 from the N = 80 optimum)
-    rho = _start_stretch(jets, h0, u0, w0, v0, a0, anchors, limits, m)
-    if rho > 1.0:
-        h0, u0, w0, v0, a0 = h0 * rho, u0 / rho**3, w0 / rho**4, v0 / rho, a0 / rho**2
     phi0 = _anchor_fractions(h0, u0, w0, v0, a0, anchors)
     x = np.clip(lay.join(h0 / sc[0], u0 / sc[3], w0 * sc[0] / sc[3], v0 / sc[1], a0 / sc[2],
                          phi0), lbx, ubx)
