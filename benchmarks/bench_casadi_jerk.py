@@ -144,23 +144,34 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
             try:
                 tr, cold = _timed(lambda jp=jp, N=N: plan_casadi_jerk(jp, robot, grid=N))
                 _, warm = _timed(lambda jp=jp, N=N: plan_casadi_jerk(jp, robot, grid=N))
+                plan_toppra(jp, robot, grid=N)
+                tps = [_timed(lambda jp=jp, N=N: plan_toppra(jp, robot, grid=N))[1]
+                       for _ in range(3)]
                 row = {"n": n, "seed": seed, "grid": N, "one_way_s": tr.duration,
                        "cold_time_s": cold, "plan_time_s": warm, "ok": tr.verify(robot).ok,
-                       "iterations": tr.info["iterations"]}
+                       "iterations": tr.info["iterations"],
+                       "toppra_time_s": statistics.median(tps),
+                       "ratio_vs_toppra": warm / statistics.median(tps)}
             except DeltaOptError as exc:
                 row = {"n": n, "seed": seed, "grid": N, "ok": False, "error": str(exc)}
             rows.append(row)
             print(f"n={n:3d} seed {seed}: grid {N:5d} "
                   + (f"T={row['one_way_s']:.4f}  plan {row['plan_time_s'] * 1e3:.0f} ms "
-                     f"(cold {row['cold_time_s']:.2f} s)" if "one_way_s" in row
+                     f"(cold {row['cold_time_s']:.2f} s), toppra "
+                     f"{row['toppra_time_s'] * 1e3:.1f} ms = {row['ratio_vs_toppra']:.1f}x"
+                     if "one_way_s" in row
                      else row.get("error", "")), flush=True)
     good = [r for r in rows if r.get("ok")]
     med = {n: statistics.median([r["plan_time_s"] for r in good if r["n"] == n])
            for n in counts if any(r["n"] == n for r in good)}
+    med_tp = {n: statistics.median([r["toppra_time_s"] for r in good if r["n"] == n])
+              for n in med}
     return {"style": "g2", "intervals_per_piece": per_piece, "rows": rows,
-            "median_plan_time_s": med,
+            "median_plan_time_s": med, "median_toppra_time_s": med_tp,
             "slope_vs_waypoints": _slope(list(med), list(med.values())) if len(med) > 1
-            else math.nan}
+            else math.nan,
+            "toppra_slope_vs_waypoints": _slope(list(med_tp), list(med_tp.values()))
+            if len(med_tp) > 1 else math.nan}
 
 
 def main() -> None:
@@ -201,6 +212,7 @@ def main() -> None:
             "max_plan_time_ratio_vs_toppra": max(t["plan_time_ratio_vs_toppra"] for t in tasks),
             "grid_slope": grid_scaling["slope_plan_time"],
             "waypoint_slope": wp_scaling["slope_vs_waypoints"],
+            "waypoint_slope_toppra": wp_scaling["toppra_slope_vs_waypoints"],
         },
         "wall_time_s": time.perf_counter() - t0,
     }

@@ -93,3 +93,23 @@ def test_path_parameter_out_of_range():
     with pytest.raises(ValidationError, match="order"):
         jp(0.05, order=4)
     assert jp(0.05).shape == (3,) and jp(np.array([0.0, 0.05]), 2).shape == (2, 3)
+
+
+def test_one_pass_evaluation_equals_the_per_order_one():
+    """``verify`` and ``sample`` evaluate q … q⃛ in one pass (``_eval_all``); it must
+    agree with ``traj(t, k)`` for path trajectories, TOPP-RA's and a plain law."""
+    import numpy as np
+
+    from delta_opt.paths import adept_path
+    from delta_opt.planners.toppra_backend import plan_toppra
+    from delta_opt.profiles.along_path import along_path
+    from delta_opt.robot import DeltaRobot
+    robot = DeltaRobot.preset("seed")
+    jp = adept_path(robot, 0.0125, "g2").joint_path(robot)
+    for traj in (along_path(jp, robot, "scurve", stops="best"), plan_toppra(jp, robot, grid=60)):
+        t = np.linspace(0.0, traj.duration, 777)
+        E = traj._eval_all(t)
+        for k in range(4):
+            np.testing.assert_allclose(E[k], traj(t, k), rtol=1e-12, atol=1e-12)
+        s = traj.sample(1e-3)
+        np.testing.assert_allclose(s.qdd, traj(s.t, 2), rtol=1e-12, atol=1e-12)

@@ -215,3 +215,31 @@ def test_sharp_corners_are_passed_at_rest():
         k = int(np.argmin(np.abs(g["s"] - b)))
         assert g["s"][k] == pytest.approx(b, abs=1e-15) and g["sd"][k] == 0.0
     assert traj.duration > plan_toppra(adept_path(SEED, 0.0125, "arc"), SEED).duration
+
+
+# -------------------------------------------------- the overshoot prediction
+def test_parabola_peak_is_exact_for_quadratics():
+    from delta_opt.planners.toppra_backend import _parabola_peak
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        a, b, c = rng.normal(size=3)
+        p = lambda x: a * x * x + b * x + c          # noqa: E731
+        x = np.linspace(0.0, 1.0, 10001)
+        exact = np.abs(p(x)).max()
+        got = float(_parabola_peak(np.array([p(0.0), p(0.5), p(1.0)])))
+        assert abs(got - exact) <= 1e-7 * max(1.0, exact)
+
+
+def test_prediction_matches_the_dense_grid_before_any_fix():
+    """The parabola through the sub-samples and their midpoints predicts the overshoot
+    of the constant-s̈ trajectory that the 20 kHz grid then finds (to a few percent of
+    the excess), so the first verification usually passes."""
+    from delta_opt.planners.toppra_backend import _predicted_ratios
+    jp = adept_path(SEED, 0.0125, "g2").joint_path(SEED)
+    gp = make_grid(jp, 200)
+    sol = solve_toppra_grid(jp, SEED.limits, gp, interval_samples=2)
+    _, pa, _ = _predicted_ratios(jp, sol, SEED.limits, 2, False)
+    traj = ToppraTrajectory(jp, time_law_from_grid(sol.s, sol.sd), sol.s)
+    ra = traj.verify(SEED).worst["acceleration"]
+    assert ra > 1.0                                    # the residual exists …
+    assert abs((pa - 1.0) - (ra - 1.0)) <= 0.1 * (ra - 1.0)   # … and is predicted

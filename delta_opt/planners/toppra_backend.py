@@ -461,6 +461,15 @@ class ToppraTrajectory(PathTrajectory):
             return self.path(np.clip(self.law(t), 0.0, self.path.length), 0)
         return super()._eval(t, order)
 
+    def _eval_all(self, t: Array) -> Array:
+        E = super()._eval_all(t)
+        # the jets are taken at s moved by ≤ 1e-9 of an interval into the law's piece;
+        # the position is carried back to the exact s to first order (error ~1e-18 Δ²)
+        Q, _ = self._jet(t)
+        ds = np.clip(self.law._eval(t, 0), 0.0, self.path.length) - self._s(t)
+        E[0] = Q[0] + Q[1] * ds[:, None]
+        return E
+
     def verify(self, limits: Any, rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
         rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range)

@@ -1,0 +1,168 @@
+"""Markdown tables of the retiming benchmarks, from their JSON results (for the README).
+
+Run from the repository root after ``bench_toppra_ruckig.py``, ``bench_casadi_jerk.py``
+and ``bench_random.py``::
+
+    python benchmarks/report_retiming.py > /tmp/retiming.md
+
+Nothing is measured here: every number is read from ``benchmarks/results/*.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def _load(name: str) -> dict[str, Any] | None:
+    p = RESULTS / name
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def _r(x: Any, fmt: str = ".4f") -> str:
+    if isinstance(x, str):
+        return x
+    return format(x, fmt)
+
+
+def durations(tr: dict[str, Any], cj: dict[str, Any]) -> list[str]:
+    """One-way times of every planner and of the jerk-bounded laws, per task."""
+    out = ["| robot | path | TOPP-RA (v, a only) | Ruckig (joint-space chain) | CasADi jerk-limited "
+           "| fastest jerk-bounded law | CasADi vs law | CasADi grid (Δ at doubling) |",
+           "|---|---|---|---|---|---|---|---|"]
+    for t in cj["tasks"]:
+        robot, task = t["robot"], t["task"]
+        key = {"adept-path arc": "adept-path/arc", "adept-path g2": "adept-path/g2",
+               "waypoints arc": "waypoints", "waypoints g2": None}[task]
+        tp = rk = "—"
+        if key is not None:
+            case = tr["cases"].get(f"{robot}/{key}")
+            if case:
+                g = case["toppra"]["grid=200"]
+                tp = f"{g['one_way_s']:.4f} s"
+                r = case["ruckig"]["path/subdivide=1"]
+                rk = f"{r['one_way_s']:.4f} s ({r['path_deviation_mm']:.1f} mm off)"
+        c = t["convergence"]
+        out.append(f"| {robot} | {task} | {tp} | {rk} | {t['one_way_s']:.4f} s "
+                   f"| {t['fastest_baseline_s']:.4f} s | {-100 * t['gain_vs_fastest_baseline']:+.1f} % "
+                   f"| {t['grid']} ({100 * c['relative_change']:.2f} %) |")
+    return out
+
+
+def toppra_ratio(tr: dict[str, Any]) -> list[str]:
+    out = ["| robot | path | grid | wrapper [ms] | raw toppra [ms] | wrapper ÷ raw "
+           "| raw overshoot v / a | wrapper v / a (verified) |",
+           "|---|---|---|---|---|---|---|---|"]
+    ratios = []
+    for key, case in tr["cases"].items():
+        robot, path = key.split("/", 1)
+        for gk, g in case["toppra"].items():
+            if "/" in gk:
+                continue
+            ratios.append(g["ratio"])
+            out.append(f"| {robot} | {path} | {g['grid_points'] - 1} | {g['wrapper_ms']:.1f} "
+                       f"| {g['raw_ms']:.1f} | {g['ratio']:.2f} "
+                       f"| {g['raw_overshoot']['velocity']:.4f} / {g['raw_overshoot']['acceleration']:.4f} "
+                       f"| {_r(g['ratios']['velocity'], '.5f')} / {_r(g['ratios']['acceleration'], '.5f')} |")
+    out.append("")
+    out.append(f"Median wrapper ÷ raw over these {len(ratios)} cases: "
+               f"{statistics.median(ratios):.2f}, range {min(ratios):.2f}–{max(ratios):.2f}.")
+    return out
+
+
+def casadi_ratio(cj: dict[str, Any]) -> list[str]:
+    out = ["| robot | path | grid | CasADi [ms] | TOPP-RA same grid [ms] | ratio | cold call [s] |",
+           "|---|---|---|---|---|---|---|"]
+    for t in cj["tasks"]:
+        out.append(f"| {t['robot']} | {t['task']} | {t['grid']} | {1e3 * t['plan_time_at_grid_s']:.0f} "
+                   f"| {1e3 * t['toppra_time_at_grid_s']:.1f} | {t['plan_time_ratio_vs_toppra']:.1f} "
+                   f"| {t['cold_time_s']:.1f} |")
+    s = cj["summary"]
+    out.append("")
+    out.append(f"Median ratio {s['median_plan_time_ratio_vs_toppra']:.1f}, maximum "
+               f"{s['max_plan_time_ratio_vs_toppra']:.1f}.")
+    return out
+
+
+def scaling(cj: dict[str, Any]) -> list[str]:
+    g = cj["grid_scaling"]
+    out = ["| grid | CasADi [ms] | TOPP-RA [ms] | one-way [s] |", "|---|---|---|---|"]
+    for r in g["rows"]:
+        out.append(f"| {r['grid']} | {1e3 * r['plan_time_s']:.0f} | {1e3 * r['toppra_time_s']:.1f} "
+                   f"| {r['one_way_s']:.5f} |")
+    out.append("")
+    out.append(f"Log-log slope with the grid ({g['path']}, seed): CasADi {g['slope_plan_time']:.2f}, "
+               f"TOPP-RA {g['slope_toppra_time']:.2f}.")
+    w = cj["waypoint_scaling"]
+    out.append("")
+    out.append("| waypoints | grid (12 per piece) | CasADi [ms] (median of 2 paths) | TOPP-RA [ms] |")
+    out.append("|---|---|---|---|")
+    tp = w.get("median_toppra_time_s", {})
+    for n, t in w["median_plan_time_s"].items():
+        grids = sorted({r["grid"] for r in w["rows"] if str(r["n"]) == str(n)})
+        tps = f"{1e3 * tp[n]:.1f}" if n in tp else "—"
+        out.append(f"| {n} | {', '.join(map(str, grids))} | {1e3 * t:.0f} | {tps} |")
+    out.append("")
+    line = f"Log-log slope with the number of waypoints: CasADi {w['slope_vs_waypoints']:.2f}"
+    if "toppra_slope_vs_waypoints" in w:
+        line += f", TOPP-RA {w['toppra_slope_vs_waypoints']:.2f}"
+    out.append(line + ".")
+    return out
+
+
+def robustness(tr: dict[str, Any] | None) -> list[str]:
+    out = ["| planner | seed | irb360 | verified violations | non-finite samples |",
+           "|---|---|---|---|---|"]
+    docs = {p: _load(f"random_{p}.json") for p in ("seed", "irb360")}
+    for planner, label in (("toppra", "TOPP-RA (v, a)"), ("ruckig", "Ruckig waypoints"),
+                           ("casadi-jerk", "CasADi jerk-limited")):
+        cells, viol, nonfin = [], 0, 0
+        for p, d in docs.items():
+            s = (d or {}).get("summary", {}).get(f"{p}/{planner}")
+            if s is None:
+                cells.append("—")
+                continue
+            cells.append(f"{s['successes']}/{s['tasks']}")
+            viol += s["verified_violations"]
+            nonfin += s["non_finite"]
+        out.append(f"| {label} | {cells[0]} | {cells[1]} | {viol} | {nonfin} |")
+    for p, d in docs.items():
+        if d and "summary" in d:
+            for key, s in d["summary"].items():
+                for f in s["failures"]:
+                    out.append(f"\n- {key} seed {f[0]} ({f[1]} points): {f[2]}")
+    if tr is not None:
+        r = tr["random"]
+        out.append("")
+        out.append(f"`bench_toppra_ruckig.py --random {r['toppra']['tasks']}` (seed preset, 3–30 "
+                   f"points, arc blends): TOPP-RA {r['toppra']['successes']}/{r['toppra']['tasks']}, "
+                   f"Ruckig {r['ruckig']['successes']}/{r['ruckig']['tasks']}, verified violations "
+                   f"{r['toppra']['verified_violations']} and {r['ruckig']['verified_violations']}.")
+    return out
+
+
+def main() -> None:
+    tr, cj = _load("toppra_ruckig.json"), _load("casadi_jerk.json")
+    parts: list[tuple[str, list[str]]] = []
+    if tr and cj:
+        parts.append(("One-way time by planner", durations(tr, cj)))
+    if tr:
+        parts.append(("TOPP-RA wrapper vs raw toppra (same path, same grid)", toppra_ratio(tr)))
+    if cj:
+        parts.append(("CasADi jerk-limited vs TOPP-RA planning time (converged grid)",
+                      casadi_ratio(cj)))
+        parts.append(("Planning-time scaling", scaling(cj)))
+    parts.append(("Robustness on seeded random tasks", robustness(tr)))
+    dates = [d["date"] for d in (tr, cj) if d]
+    print(f"<!-- generated by benchmarks/report_retiming.py from results of {', '.join(dates)} -->")
+    for title, lines in parts:
+        print(f"\n#### {title}\n")
+        print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
