@@ -289,3 +289,19 @@ def test_duals_carried_to_a_finer_grid_have_its_shape(g2_plan):
     nodes = np.unique(np.concatenate([nodes_c, 0.5 * (nodes_c[1:] + nodes_c[:-1])]))
     mx, mg = _map_duals(nodes_c, lx, lg, nodes, 1)
     np.testing.assert_allclose(mg.sum(), lg.sum(), rtol=1e-12)
+
+
+def test_nodes_follow_where_the_time_still_changed(arc, arc_plan):
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _piece_times, _pieces, _place_nodes
+    pieces = _pieces(arc, np.asarray(arc_plan.info["stops"]))
+    prof = Profile.from_law(arc_plan.law)
+    times = _piece_times(arc_plan, pieces)
+    assert len(times) == len(pieces) - 1
+    np.testing.assert_allclose(times.sum(), arc_plan.duration, rtol=1e-12)
+    base = np.histogram(_place_nodes(arc, pieces, 160, prof), bins=pieces)[0]
+    err = np.zeros(len(times))
+    err[0] = 1.0                          # only the first piece still changed
+    more = np.histogram(_place_nodes(arc, pieces, 160, prof, err), bins=pieces)[0]
+    assert more.sum() == base.sum()
+    assert more[0] > base[0] and np.all(more[1:] <= base[1:])

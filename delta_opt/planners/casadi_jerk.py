@@ -242,9 +242,10 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             warm_info["presolve_iterations"] = warm.info.get("iterations", 0)
         except SolverError:
             warm_info["presolve_grid"] = None   # keep the TOPP-RA guess
+    errors = None
     for n in grids:
         traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points, opts,
-                           regularisation, max_certify, duals=duals)
+                           regularisation, max_certify, duals=duals, errors=errors)
         history.append((n, traj.duration))
         if prev is not None:
             change = abs(traj.duration - prev.duration) / traj.duration
@@ -252,6 +253,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                 converged = True
                 result = traj
                 break
+            # where the time of a piece still changed, the next grid puts more nodes
+            errors = np.abs(_piece_times(traj, pieces) - _piece_times(prev, pieces))
         prev = traj
         result = traj
         prof = Profile.from_law(traj.law)
@@ -314,11 +317,27 @@ def _pieces(path: JointPath, stops: Array) -> Array:
     return allp[keep]
 
 
-def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile) -> Array:
+def _piece_times(traj: PathTrajectory, pieces: Array) -> Array:
+    """Time the trajectory spends on each piece between breakpoints [s] (the pieces'
+    ends are grid nodes, hence breakpoints of the law)."""
+    nodes = np.asarray(traj.info["nodes"])
+    idx = np.clip(np.searchsorted(nodes, pieces), 0, len(nodes) - 1)
+    return np.diff(traj.law.breakpoints[idx])
+
+
+def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile,
+                 errors: Array | None = None) -> Array:
     """N intervals over the pieces between breakpoints, at equal shares of the measure
     ``_WEIGHTS`` · (s/length, t/duration, c/c_total), where t is the time of ``prof``
     and c(s) = ∫ |q''|/|q'| + (|q'''|/|q'|)^{1/2} ds a curvature measure of the joint path
-    (both terms 1/m).  Every piece gets at least 2 intervals."""
+    (both terms 1/m).  Every piece gets at least 2 intervals.
+
+    ``errors`` (per piece, ≥ 0): how much the time spent on each piece changed between
+    the last two grids.  Then half of the intervals are shared by the measure and half
+    in proportion to these changes, an a-posteriori estimate of where the grid is still
+    too coarse (measured: on a 10-point random path of the ``irb360`` the 2 mm blends
+    still lost 10-20 % of their time per doubling under the measure alone, and the grid
+    did not converge by 896 intervals)."""
     L = float(pieces[-1])
     sf = np.unique(np.concatenate([np.linspace(0.0, L, 4001), pieces]))
     Q = np.asarray(path.derivatives(sf))
@@ -333,6 +352,8 @@ def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile) -> Array
     mp = np.interp(pieces, sf, meas)
     share = np.diff(mp)
     P = len(share)
+    if errors is not None and len(errors) == P and float(np.sum(errors)) > 0:
+        share = 0.5 * share / share.sum() + 0.5 * np.asarray(errors) / float(np.sum(errors))
     if N < 2 * P:
         raise ValidationError(f"`grid` = {N} is too small: the path has {P} pieces between "
                               f"breakpoints and needs at least {2 * P} intervals")
@@ -445,8 +466,9 @@ def _anchor_fractions(h: Array, u: Array, w: Array, v: Array, a: Array,
 def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops: Array,
                 N: int, prof: Profile, m: int, opts: dict[str, Any],
                 regularisation: float, max_certify: int, certify: bool = True,
-                duals: tuple[Array, Array, Array] | None = None) -> PathTrajectory:
-    """One grid: place nodes, solve, certify on the dense grid, tighten where violated
+                duals: tuple[Array, Array, Array] | None = None,
+                errors: Array | None = None) -> PathTrajectory:
+    """One grid: place nodes (``errors``: see :func:`_place_nodes`), solve, certify on the dense grid, tighten where violated
     and re-solve from the previous optimum, until certified (``certify=False``: the
     first optimum, uncertified, as a warm start only).
 
@@ -454,7 +476,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     carried over to this grid by :func:`_map_duals`, start the first solve from the
     warm-start solver (adaptive μ from 1e-6) instead of a cold barrier start.  The
     optimum is attached to the result as ``traj._duals`` for the next grid."""
-    nodes = _place_nodes(path, pieces, N, prof)
+    nodes = _place_nodes(path, pieces, N, prof, errors)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
     h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
     ds = np.diff(nodes)
