@@ -30,7 +30,8 @@ from delta_opt.tasks import random_waypoints
 OUT = Path(__file__).parent / "results" / "random.json"
 
 
-def run(robot: DeltaRobot, k: int, max_points: int = 10) -> list[dict]:
+def run(robot: DeltaRobot, k: int, max_points: int = 10,
+        planners: list[str] | None = None) -> list[dict]:
     n = 3 + k % (max_points - 2)
     pts = random_waypoints(robot, n, seed=k, style="g2")   # sets whose g2 blends fit
     path = waypoint_path(pts, 0.002, "g2")
@@ -41,6 +42,8 @@ def run(robot: DeltaRobot, k: int, max_points: int = 10) -> list[dict]:
                                         ("velocity", "acceleration", "jerk")),
                                        ("casadi-jerk", jp, {},
                                         ("velocity", "acceleration", "jerk"))):
+        if planners and name not in planners:
+            continue
         row = dict(robot=robot.name, seed=k, n=n, planner=name)
         t0 = time.perf_counter()
         try:
@@ -68,18 +71,27 @@ def main() -> None:
     ap.add_argument("--resume", action="store_true",
                     help="keep the rows already in --out and continue with the next seed")
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--planner", action="append", choices=["toppra", "ruckig", "casadi-jerk"],
+                    help="run only these planners; with --resume their rows in --out are "
+                         "replaced and the others kept")
     args = ap.parse_args()
     rows: list[dict] = []
+    earlier: list[str] = []
     if args.resume and Path(args.out).exists():
-        rows = json.loads(Path(args.out).read_text())["rows"]
+        old = json.loads(Path(args.out).read_text())
+        rows = old["rows"]
+        earlier = old.get("commands", [old["command"]] if "command" in old else [])
+        if args.planner:
+            rows = [r for r in rows if r["planner"] not in args.planner]
     t_start = time.perf_counter()
     for name in args.robot or ["seed", "irb360"]:
         robot = DeltaRobot.preset(name)
-        done = {r["seed"] for r in rows if r["robot"] == name}
+        done = {r["seed"] for r in rows if r["robot"] == name
+                and (not args.planner or r["planner"] in args.planner)}
         for k in range(args.tasks):
             if k in done:
                 continue
-            rows.extend(run(robot, k, args.max_points))
+            rows.extend(run(robot, k, args.max_points, args.planner))
             if k % 10 == 9:
                 print(f"{name}: {k + 1}/{args.tasks} tasks, {time.perf_counter() - t_start:.0f} s",
                       flush=True)
@@ -98,12 +110,14 @@ def main() -> None:
                 non_finite=sum(not r["finite"] for r in ok),
                 median_planning_time_s={n: statistics.median(v) for n, v in sorted(by_n.items())},
                 failures=[(r["seed"], r["n"], r["error"]) for r in sel if not r["ok"]][:10])
+    command = "python benchmarks/bench_random.py " + " ".join(
+        (f"--{k.replace('_', '-')}" if v is True else
+         " ".join(f"--{k.replace('_', '-')} {x}" for x in v) if isinstance(v, list) else
+         f"--{k.replace('_', '-')} {v}")
+        for k, v in vars(args).items() if v)
     doc = dict(date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                machine=f"{platform.machine()}, {platform.python_version()}",
-               command="python benchmarks/bench_random.py " + " ".join(
-                   f"--{k.replace('_', '-')} {' '.join(v) if isinstance(v, list) else v}"
-                   for k, v in vars(args).items() if k not in ("out", "resume") and v),
-               summary=summary, rows=rows)
+               command=command, commands=earlier + [command], summary=summary, rows=rows)
     Path(args.out).write_text(json.dumps(doc, indent=1))
     for key, s in summary.items():
         print(f"{key:22s} {s['successes']}/{s['tasks']} succeeded, "

@@ -3,7 +3,8 @@
 Run from the repository root after ``bench_toppra_ruckig.py``, ``bench_casadi_jerk.py``
 and ``bench_random.py``::
 
-    python benchmarks/report_retiming.py > /tmp/retiming.md
+    python benchmarks/report_retiming.py            # print the tables
+    python benchmarks/report_retiming.py --readme   # replace them in README.md
 
 Nothing is measured here: every number is read from ``benchmarks/results/*.json``.
 """
@@ -145,7 +146,35 @@ def robustness(tr: dict[str, Any] | None) -> list[str]:
     return out
 
 
+README = Path(__file__).resolve().parent.parent / "README.md"
+BEGIN, END = "<!-- RETIMING -->", "<!-- /RETIMING -->"
+
+
 def main() -> None:
+    import argparse
+    import contextlib
+    import io
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--readme", action="store_true",
+                    help=f"replace the text between {BEGIN} and {END} in README.md")
+    args = ap.parse_args()
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        _report()
+    text = buf.getvalue()
+    if not args.readme:
+        print(text, end="")
+        return
+    doc = README.read_text()
+    if BEGIN not in doc or END not in doc:
+        raise SystemExit(f"README.md has no {BEGIN} … {END} markers")
+    head, rest = doc.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    README.write_text(head + BEGIN + "\n" + text + END + tail)
+    print(f"updated {README}")
+
+
+def _report() -> None:
     tr, cj = _load("toppra_ruckig.json"), _load("casadi_jerk.json")
     parts: list[tuple[str, list[str]]] = []
     if tr and cj:

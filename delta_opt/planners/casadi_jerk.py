@@ -120,7 +120,7 @@ _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
-                     rtol: float = 0.005, initial_grid: int = 40, max_grid: int = 1280,
+                     rtol: float = 0.005, initial_grid: int = 40, max_grid: int = 2048,
                      check_points: int = 1,
                      stops: Literal["auto"] | Sequence[float] = "auto",
                      max_certify: int = 12, regularisation: float = 0.0,
@@ -141,7 +141,9 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         Relative change of the duration between a grid and its double that counts as
         converged (0.5 % by default).
     initial_grid, max_grid : int
-        First and largest grid of the doubling.
+        First and largest grid of the doubling (2048 lets every start of the size
+        ladder double at least five times; measured on random 10-point ``irb360`` paths:
+        two of 100 still changed by 0.52-0.56 % at 768-896 intervals).
     check_points : int
         Interior anchors per interval where the limits are imposed in the NLP (the
         result is certified on the dense grid regardless).  1 was the fastest measured:
