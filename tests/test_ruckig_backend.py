@@ -270,3 +270,15 @@ def test_exact_extrema_from_the_phases():
     P = random_waypoints(SEED, 5, 10030)
     out = plan_ruckig(P, SEED, space="cartesian", max_sweeps=2)
     assert out.verify(SEED).joint_margin >= 0
+
+
+def test_waypoint_states_leave_ruckig_room_below_the_velocity_limit():
+    """Regression: a waypoint state 2e-5 below the edge |v| + a²/(2j) = v_max made
+    Ruckig's segment overshoot the velocity limit by 0.05 % (irb360, random task 78)."""
+    from delta_opt.planners import plan
+    from delta_opt.robot import DeltaRobot
+    from delta_opt.tasks import random_waypoints
+    robot = DeltaRobot.preset("irb360")
+    pts = random_waypoints(robot, 3 + 78 % 8, seed=78, style="g2")
+    traj = plan("ruckig", pts, robot, space="cartesian")
+    assert traj.verify(robot).ok

@@ -59,6 +59,12 @@ def _limits(robot: Any) -> Limits:
     raise ValidationError(f"`robot` must be a DeltaRobot or a Limits, got {type(robot).__name__}")
 
 
+#: waypoint states keep |v| + a²/(2j) this far below the velocity limit: at the edge
+#: (measured: 2e-5 below it) Ruckig's segment overshot the limit by 0.05 % (irb360,
+#: random task 78); 1e-3 leaves its profiles room
+_STATE_MARGIN = 1e-3
+
+
 class _Ruckig:
     """One Ruckig instance and its input, reused for many state-to-state calls."""
 
@@ -418,7 +424,7 @@ class _Chain:
             return None
         # a state must be reachable and leavable within the velocity limit: with
         # |a| > 0 the velocity keeps moving for |a|/j, by a²/(2j), on both sides
-        if (np.abs(v) + 0.5 * a * a / self.jm > self.vm * (1 - 1e-7)).any():
+        if (np.abs(v) + 0.5 * a * a / self.jm > self.vm * (1 - _STATE_MARGIN)).any():
             return None
         return v, a
 
