@@ -1,6 +1,6 @@
 """Helpers shared by the planner backends: input dispatch, option checking, the
-``info`` dict every result carries, and honest checks the trajectory contract does
-not make by itself (jumps of the acceleration, Cartesian deviation from a polyline).
+``info`` dict every result carries, and the Cartesian deviation from a polyline (a
+check the trajectory contract does not make by itself).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from ..errors import ValidationError
 if TYPE_CHECKING:  # pragma: no cover
     from ..paths.base import JointPath
     from ..robot import DeltaRobot
-    from ..trajectory import Trajectory
 
 Array = NDArray[np.float64]
 F = TypeVar("F", bound=Callable[..., Any])
@@ -81,23 +80,6 @@ class Stopwatch:
         self.elapsed = time.perf_counter() - self._t0
 
 
-def acceleration_jumps(traj: Trajectory) -> tuple[float, float]:
-    """Largest jump of q̈ across an interior breakpoint [rad/s²] and its time [s].
-
-    A jump means an unbounded (Dirac) jerk, which a dense grid of the piecewise
-    jerk cannot see; planners without a jerk limit report it with this.
-    """
-    bp = traj.breakpoints[1:-1]
-    if len(bp) == 0:
-        return 0.0, 0.0
-    eps = 1e-11 * max(1.0, traj.duration)
-    t = np.clip(np.concatenate([bp - eps, bp + eps]), 0.0, traj.duration)
-    acc = traj(t, 2)
-    jump = np.abs(acc[len(bp):] - acc[:len(bp)]).max(axis=1)
-    k = int(np.argmax(jump))
-    return float(jump[k]), float(bp[k])
-
-
 def polyline_deviation(points: ArrayLike, polyline: ArrayLike, spacing: float = 1e-4) -> Array:
     """Distance [m] of each point (N, 3) to the polyline (K, 3), ends included.
 
@@ -135,7 +117,6 @@ def polyline_deviation(points: ArrayLike, polyline: ArrayLike, spacing: float = 
 
 __all__ = [
     "Stopwatch",
-    "acceleration_jumps",
     "as_joint_path",
     "checked_options",
     "make_info",

@@ -424,8 +424,8 @@ class ToppraTrajectory(PathTrajectory):
     * ``verify`` is the standard dense-grid check; a jump of q̈ at a grid switch is an
       unbounded jerk, reported as a jerk ratio of ``inf`` with a violation.  The
       jerk between the switches is kept in ``jerk_within_pieces`` (reference only).
-    * Derivative evaluations are cached for the last few time arrays (``verify``
-      asks for orders 1…3 on one grid, each needing the same path derivatives).
+    * ``verify`` evaluates q … q⃛ in one pass (``_eval_all``); the position is carried
+      back from the one-sided s to the exact s to first order.
     """
 
     def __init__(self, path: JointPath, law: PiecewiseTimeLaw, grid: ArrayLike,
