@@ -491,11 +491,6 @@ class ToppraTrajectory(PathTrajectory):
         return rep
 
 
-def _limits_of(limits: Any) -> Limits:
-    from ..robot import DeltaRobot
-    return limits.limits if isinstance(limits, DeltaRobot) else limits
-
-
 def va_ok(rep: VerifyReport) -> bool:
     """Velocity, acceleration and joint range hold in a verify report (jerk ignored)."""
     from ..trajectory import VERIFY_RTOL
