@@ -359,14 +359,10 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
     c1 = -2.0 * (dot(p0, p1) + d * x1)
     c2 = -2.0 * (dot(p1, p1) + dot(p0, p2) + d * x2)
     c3 = -2.0 * (3.0 * dot(p1, p2) + dot(p0, p3) + d * x3)
-    # θ itself: the kinked-out root of a cosθ + b sinθ = c (see ``ik_mask``)
-    a0, b0 = (-L2) * x0, L2 * z0
-    c0 = -(dot(p0, p0) + 2.0 * d * (x0 - d) + d * d + g.L**2 - g.l**2)
-    s2 = a0 * a0 + b0 * b0 - c0 * c0
-    if not np.all(s2 >= 0.0):
+    # θ itself: the kinked-out root (E1, see ``ik_mask``)
+    theta0 = np.ascontiguousarray(_ik_core(g, Pf[0]).T)
+    if np.isnan(theta0).any():
         ik(g, Pf[0])                      # raises the error naming the point and arm
-    sq = np.sqrt(s2)
-    theta0 = np.arctan2(b0 * c0 + a0 * sq, a0 * c0 - b0 * sq)
     LC, LS = L2 * np.cos(theta0), L2 * np.sin(theta0)
     # H_n = a⁽ⁿ⁾ cosθ + b⁽ⁿ⁾ sinθ, K_n = b⁽ⁿ⁾ cosθ − a⁽ⁿ⁾ sinθ: then
     # d/ds H_n = H_{n+1} + θ′ K_n, d/ds K_n = K_{n+1} − θ′ H_n, and K_0 = ∂F/∂θ
