@@ -425,13 +425,14 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
 
 
 def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array,
-                   anchors: Array, limits: Array, m: int) -> float:
+                   anchors: Array, limits: Array, m: int, phi: Array | None = None) -> float:
     """Uniform time stretch ρ ≥ 1 that brings a start inside the limits at the NLP's
     check points (node, anchors, end of each interval): 1 if it is inside, else
     ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r (1e-3 to spare)."""
     N = len(h)
     J = jets.reshape(N, m + 2, 3, 3)                 # interval, point, order, joint
-    phi = _anchor_fractions(h, u, w, v, a, anchors)  # (m, N)
+    if phi is None:                                  # the anchors' time fractions (m, N)
+        phi = _anchor_fractions(h, u, w, v, a, anchors)
     th = np.vstack([np.zeros(N), phi * h, h]).T      # (N, m + 2)
     V0, A0 = v[:-1, None], a[:-1, None]
     U, W = u[:, None], w[:, None]
@@ -489,7 +490,9 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     # time (ṡ/ρ, s̈/ρ², s⃛/ρ³) IPOPT begins feasible (measured on the g2 Adept path,
     # seed: 62 instead of 195 iterations at N = 80 from TOPP-RA, 21 instead of 37 at
     # N = 320 from the N = 80 optimum).  The variable scales follow the stretched start.
-    rho = _start_stretch(jets, h0, u0, w0, v0, a0, anchors, limits, m)
+    # a uniform time stretch leaves the anchors' time fractions as they are
+    phi0 = _anchor_fractions(h0, u0, w0, v0, a0, anchors)
+    rho = _start_stretch(jets, h0, u0, w0, v0, a0, anchors, limits, m, phi0)
     if rho > 1.0:
         h0, u0, w0, v0, a0 = h0 * rho, u0 / rho**3, w0 / rho**4, v0 / rho, a0 / rho**2
     sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
@@ -508,7 +511,6 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         idx = blk + np.nonzero(stop_mask)[0]
         lbx[idx] = 0.0
         ubx[idx] = 0.0
-    phi0 = _anchor_fractions(h0, u0, w0, v0, a0, anchors)
     x = np.clip(lay.join(h0 / sc[0], u0 / sc[3], w0 * sc[0] / sc[3], v0 / sc[1], a0 / sc[2],
                          phi0), lbx, ubx)
 
