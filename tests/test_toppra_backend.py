@@ -243,3 +243,17 @@ def test_prediction_matches_the_dense_grid_before_any_fix():
     ra = traj.verify(SEED).worst["acceleration"]
     assert ra > 1.0                                    # the residual exists …
     assert abs((pa - 1.0) - (ra - 1.0)) <= 0.1 * (ra - 1.0)   # … and is predicted
+
+
+def test_refinement_cuts_each_interval_by_its_predicted_excess():
+    """The excess of the constant-s̈ model falls with the square of the spacing: an
+    interval with k² times the target excess is cut into k pieces (2 to 16), and
+    ``_split`` cuts each interval into its own number of equal pieces."""
+    from delta_opt.planners.toppra_backend import _refine_parts, _split
+    target = 5e-3
+    parts = _refine_parts(np.array([1.01, 4.0, 9.0, 100.0, 1e6]) * target, target)
+    np.testing.assert_array_equal(parts, [2, 2, 3, 10, 16])
+    g = np.array([0.0, 1.0, 3.0, 4.0])
+    out = _split(g, np.array([0, 1]), np.array([2, 4]))
+    np.testing.assert_allclose(out, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0])
+    np.testing.assert_allclose(_split(g, np.array([2]), 3), [0, 1, 3, 3 + 1 / 3, 3 + 2 / 3, 4])

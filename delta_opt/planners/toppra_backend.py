@@ -522,14 +522,26 @@ def _end_ramp_grid(path: JointPath, grid: Array, limits: Limits) -> Array:
     return np.unique(np.concatenate(out))
 
 
-def _split(grid: Array, intervals: Array, parts: int = 2) -> Array:
-    """Split the given grid intervals into ``parts`` equal pieces."""
+def _split(grid: Array, intervals: Array, parts: int | Array = 2) -> Array:
+    """Split the given grid intervals into ``parts`` equal pieces (one count for all,
+    or one per interval)."""
     iv = np.asarray(intervals, dtype=int)
     if len(iv) == 0:
         return grid
-    w = np.arange(1, parts)[:, None] / parts
-    new = grid[iv][None, :] + w * (grid[iv + 1] - grid[iv])[None, :]
-    return np.unique(np.concatenate([grid, new.ravel()]))
+    n = np.broadcast_to(np.asarray(parts, dtype=int), iv.shape)
+    new = [grid[i] + np.arange(1, p) / p * (grid[i + 1] - grid[i]) for i, p in zip(iv, n)]
+    return np.unique(np.concatenate([grid, *new]))
+
+
+#: most pieces one refinement cuts an interval into
+_MAX_PARTS = 16
+
+
+def _refine_parts(excess: Array, target: float) -> Array:
+    """Pieces per interval that bring a predicted excess below ``target``: the excess
+    of the constant-s̈ model falls with the square of the spacing, so an interval with
+    excess e is cut into ⌈√(e/target)⌉ pieces (2 to ``_MAX_PARTS``)."""
+    return np.clip(np.ceil(np.sqrt(excess / target)), 2, _MAX_PARTS).astype(int)
 
 
 def _parabola_peak(f: Array) -> Array:
@@ -639,8 +651,10 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         round(400 / N) clipped to 1…4 (2 on a 200-interval grid, 1 from 267).
     refine_above : float
         Intervals whose overshoot predicted between the sub-samples would cost
-        more than this fraction of time if fixed by time scaling are quartered and
-        toppra re-run (a miss found by the verification: when ten times larger);
+        more than this fraction of time if fixed by time scaling are cut into
+        ⌈√(2·excess/refine_above)⌉ pieces (2 to 16; the excess falls with the square
+        of the spacing) and toppra re-run (a miss found by the verification: halved,
+        when ten times larger);
         the rest is removed by time scaling.  Measured on the Adept g2 and waypoints
         paths (both presets, N = 100-400): 1e-2 instead of 1e-3 gave 0.03-0.8 % longer
         durations (about the grid's own discretisation error at N = 100: 0.9 %) at
@@ -718,10 +732,12 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                                                 zero_end_acceleration)
                 if predicted is None:
                     predicted = {"velocity": pv, "acceleration": pa}
-                bad = np.flatnonzero(2.0 * (r_iv - 1.0) > refine_above)
+                excess = 2.0 * (r_iv - 1.0)
+                bad = np.flatnonzero(excess > refine_above)
                 if len(bad) and refinements < max_refinements:
-                    # quarter them: the excess falls with the square of the spacing
-                    gp = _split(gp, bad, 4)
+                    # cut each into as many pieces as its excess asks for (to half
+                    # the threshold: the re-solve moves the profile a little)
+                    gp = _split(gp, bad, _refine_parts(excess[bad], 0.5 * refine_above))
                     refinements += 1
                     history.append({"grid_points": len(sol.s), "refined": len(bad),
                                     "predicted_velocity": pv, "predicted_acceleration": pa})
