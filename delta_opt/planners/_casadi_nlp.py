@@ -84,6 +84,12 @@ WARM_IPOPT: dict[str, Any] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.mu_strategy": "adaptive",     # measured: 5-12 iterations vs 20-36 monotone
     "ipopt.mu_init": 1e-6,
+    # a floor for μ: from a near-optimal start the adaptive μ fell to 1e-11 at once,
+    # the steps blew up (primal infeasibility 1e-3 → 870) and two restoration phases
+    # followed.  Measured with 1e-9 on 9 benchmark and random paths: 10-25 % fewer
+    # iterations on the certified grids, the same durations to 1e-4 (with 1e-8, 2-6x
+    # more iterations: tol = 1e-8 is then hard to reach)
+    "ipopt.mu_min": 1e-9,
     "ipopt.warm_start_bound_push": 1e-9,
     "ipopt.warm_start_bound_frac": 1e-9,
     "ipopt.warm_start_slack_bound_push": 1e-9,
