@@ -31,7 +31,7 @@ guarantee the limits *between* the check points, so every solution is **certifie
 each interval on 17 sub-points, then the 20 kHz grid of
 :meth:`~delta_opt.trajectory.Trajectory.verify` (both sides of every breakpoint), with
 the exact IK jets.  Where an interval exceeds 1 − 5e-4 of a limit by the ratio r, its
-bound is multiplied by ((1 − 5e-4)/r)^γ (γ doubles when the same interval is hit again)
+bound is multiplied by ((1 − 1e-3)/r)^γ (γ doubles when the same interval is hit again)
 and the NLP is re-solved from the previous optimum and multipliers.  The check is never
 loosened: the returned trajectory passes ``traj.verify(robot)``.
 
@@ -110,6 +110,12 @@ _CERT_POINTS = 16
 #: certification target: intervals above it are tightened (the 5e-4 below 1 keeps the
 #: re-solve from pushing near-violations over; measured cost < 0.05 % of the duration)
 _TARGET = 1.0 - 5e-4
+#: where a tightened interval's ratio is aimed, below _TARGET: aimed at _TARGET itself,
+#: the re-solve put about half of the tightened intervals just above it again (measured
+#: on a random 30-point path: 265 of 270 jerk hits of round 2 were hits of round 1).
+#: Measured on 9 benchmark and random paths: 0-30 % fewer iterations, durations
+#: 0.01-0.07 % longer
+_AIM = 1.0 - 1e-3
 #: node placement weights of (arc length, warm-start time, joint-path curvature);
 #: measured on the g2 Adept path: (1/2, 1/2, 0) needed grid 640 to converge to 0.5 %,
 #: these 160 (0.31784 s at 80, 0.31712 s at 160)
@@ -585,11 +591,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                                   best=traj)
             r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=True)
         # Where an interval comes within _TARGET of a limit or breaks it, by the ratio r:
-        # multiply its bound by (_TARGET/r)^γ, doubling γ each time the same interval is
+        # multiply its bound by (_AIM/r)^γ, doubling γ each time the same interval is
         # hit again (pushed down, the optimum tends to re-grow a bulge between check
         # points).  Near-violations are included because the re-solve moves them up.
         hit = r > _TARGET
-        factors[hit] *= (_TARGET / r[hit]) ** gam[hit]
+        factors[hit] *= (_AIM / r[hit]) ** gam[hit]
         gam[hit] *= 2.0
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
     raise SolverError(f"limits still exceeded between check points after {max_certify} "
