@@ -305,3 +305,18 @@ def test_nodes_follow_where_the_time_still_changed(arc, arc_plan):
     more = np.histogram(_place_nodes(arc, pieces, 160, prof, err), bins=pieces)[0]
     assert more.sum() == base.sum()
     assert more[0] > base[0] and np.all(more[1:] <= base[1:])
+
+
+def test_node_speed_bound_is_the_tightest_joint():
+    """With ṡ ≥ 0 the three velocity rows |q'_j ṡ| ≤ c·V_j at a node are exactly one
+    bound ṡ ≤ c / max_j(|q'_j|/V_j); a joint at rest (q' = 0) does not bound it."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    lay = nlp.Layout(N=3, m=1)
+    jets = np.zeros((3, 27))
+    jets[0, 0:3] = [0.5, -2.0, 1.0]      # q' at 0⁺ of interval 0
+    jets[1, 0:3] = [0.0, 0.0, 0.0]       # a node where the joints do not move with s
+    jets[2, 0:3] = [-4.0, 0.1, 0.1]
+    lim = np.array([[2.0, 4.0, 1.0], [10.0] * 3, [100.0] * 3])
+    b = lay.node_speed_bounds(jets, lim, np.array([1.0, 1.0, 0.5]))
+    np.testing.assert_allclose(b[[0, 2]], [1.0, 0.5 * 2.0 / 4.0])
+    assert b[1] == np.inf

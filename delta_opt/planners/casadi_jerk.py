@@ -531,9 +531,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     r = np.zeros((3, N))
     traj: PathTrajectory | None = None
     p = lay.params(ds, anchors, jets, sc, limits)
+    vmax = np.full(N + 1, inf)
     for rnd in range(1, max_certify + 1):
         lbg, ubg = lay.g_bounds(*factors)
-        args: dict[str, Any] = {"x0": x, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        vmax[:N] = lay.node_speed_bounds(jets, limits, factors[0]) / sc[1]
+        ub = ubx.copy()
+        ub[3 * N:4 * N + 1] = np.minimum(ubx[3 * N:4 * N + 1], vmax)
+        args: dict[str, Any] = {"x0": np.minimum(x, ub), "p": p, "lbx": lbx, "ubx": ub,
+                                "lbg": lbg, "ubg": ubg}
         slv = solver
         if lam is not None:
             if warm_solver is None:
