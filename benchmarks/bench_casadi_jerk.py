@@ -69,14 +69,21 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
     rep = traj.verify(robot)
     conv = traj.info["convergence"]
     N = traj.info["grid"]
-    # planning time at the converged grid, NLP cached, interleaved with TOPP-RA
-    t_cj, t_tp = [], []
+    # planning time at the returned grid N (the finer of the last two), NLP cached,
+    # interleaved with TOPP-RA; and at N/2, the grid whose doubling changed the
+    # duration by less than rtol (the other reading of "converged grid")
+    N2 = conv["grids"][-2] if len(conv["grids"]) >= 2 else N
+    t_cj, t_tp, t_cj2, t_tp2 = [], [], [], []
     tp = None
     for _ in range(repeats):
         _, dt = _timed(lambda: plan_casadi_jerk(jp, robot, grid=N))
         t_cj.append(dt)
         tp, dt = _timed(lambda: plan_toppra(jp, robot, grid=N))
         t_tp.append(dt)
+        _, dt = _timed(lambda: plan_casadi_jerk(jp, robot, grid=N2))
+        t_cj2.append(dt)
+        _, dt = _timed(lambda: plan_toppra(jp, robot, grid=N2))
+        t_tp2.append(dt)
     base = {}
     for law in ("poly4567", "scurve"):
         b = along_path(jp, robot, law, stops="best")
@@ -94,7 +101,12 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
         "cold_time_s": cold,
         "plan_time_at_grid_s": med_cj, "toppra_time_at_grid_s": med_tp,
         "plan_time_ratio_vs_toppra": med_cj / med_tp,
+        "plan_time_ratio_pairs_median": statistics.median(
+            a / b for a, b in zip(t_cj, t_tp)),
         "plan_times_s": t_cj, "toppra_times_s": t_tp,
+        "half_grid": N2, "plan_time_at_half_grid_s": statistics.median(t_cj2),
+        "toppra_time_at_half_grid_s": statistics.median(t_tp2),
+        "plan_time_ratio_at_half_grid": statistics.median(t_cj2) / statistics.median(t_tp2),
         "toppra_one_way_s": tp.duration if tp is not None else math.nan,
         "baselines": base, "fastest_baseline_s": fastest,
         "faster_than_baselines": traj.duration <= fastest,
@@ -106,7 +118,8 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
           f"4567 {base['poly4567']['duration']:.4f} scurve {base['scurve']['duration']:.4f} "
           f"(-{out['gain_vs_fastest_baseline']:.1%})  toppra {out['toppra_one_way_s']:.4f}  "
           f"plan {med_cj * 1e3:.0f} ms = {out['plan_time_ratio_vs_toppra']:.1f}x toppra "
-          f"({med_tp * 1e3:.0f} ms), cold {cold:.1f} s", flush=True)
+          f"({med_tp * 1e3:.0f} ms); at {N2}: {out['plan_time_ratio_at_half_grid']:.1f}x; "
+          f"cold {cold:.1f} s", flush=True)
     return out
 
 
@@ -210,6 +223,10 @@ def main() -> None:
             "median_plan_time_ratio_vs_toppra": statistics.median(
                 t["plan_time_ratio_vs_toppra"] for t in tasks),
             "max_plan_time_ratio_vs_toppra": max(t["plan_time_ratio_vs_toppra"] for t in tasks),
+            "median_plan_time_ratio_at_half_grid": statistics.median(
+                t["plan_time_ratio_at_half_grid"] for t in tasks),
+            "max_plan_time_ratio_at_half_grid": max(
+                t["plan_time_ratio_at_half_grid"] for t in tasks),
             "grid_slope": grid_scaling["slope_plan_time"],
             "waypoint_slope": wp_scaling["slope_vs_waypoints"],
             "waypoint_slope_toppra": wp_scaling["toppra_slope_vs_waypoints"],

@@ -76,16 +76,30 @@ def toppra_ratio(tr: dict[str, Any]) -> list[str]:
 
 
 def casadi_ratio(cj: dict[str, Any]) -> list[str]:
-    out = ["| robot | path | grid | CasADi [ms] | TOPP-RA same grid [ms] | ratio | cold call [s] |",
-           "|---|---|---|---|---|---|---|"]
+    half = all("half_grid" in t for t in cj["tasks"])
+    head = "| robot | path | grid | CasADi [ms] | TOPP-RA same grid [ms] | ratio |"
+    rule = "|---|---|---|---|---|---|"
+    if half:
+        head += " grid ÷ 2 | CasADi [ms] | TOPP-RA [ms] | ratio |"
+        rule += "---|---|---|---|"
+    out = [head + " cold call [s] |", rule + "---|"]
     for t in cj["tasks"]:
-        out.append(f"| {t['robot']} | {t['task']} | {t['grid']} | {1e3 * t['plan_time_at_grid_s']:.0f} "
-                   f"| {1e3 * t['toppra_time_at_grid_s']:.1f} | {t['plan_time_ratio_vs_toppra']:.1f} "
-                   f"| {t['cold_time_s']:.1f} |")
+        row = (f"| {t['robot']} | {t['task']} | {t['grid']} | {1e3 * t['plan_time_at_grid_s']:.0f} "
+               f"| {1e3 * t['toppra_time_at_grid_s']:.1f} | {t['plan_time_ratio_vs_toppra']:.1f} |")
+        if half:
+            row += (f" {t['half_grid']} | {1e3 * t['plan_time_at_half_grid_s']:.0f} "
+                    f"| {1e3 * t['toppra_time_at_half_grid_s']:.1f} "
+                    f"| {t['plan_time_ratio_at_half_grid']:.1f} |")
+        out.append(row + f" {t['cold_time_s']:.1f} |")
     s = cj["summary"]
     out.append("")
-    out.append(f"Median ratio {s['median_plan_time_ratio_vs_toppra']:.1f}, maximum "
+    out.append(f"At the returned grid (the finer of the last two): median ratio "
+               f"{s['median_plan_time_ratio_vs_toppra']:.1f}, maximum "
                f"{s['max_plan_time_ratio_vs_toppra']:.1f}.")
+    if half:
+        out.append(f"At the grid whose doubling changed the duration by less than 0.5 % "
+                   f"(grid ÷ 2): median {s['median_plan_time_ratio_at_half_grid']:.1f}, "
+                   f"maximum {s['max_plan_time_ratio_at_half_grid']:.1f}.")
     return out
 
 
