@@ -38,8 +38,9 @@ at which the quartic reaches the anchor is a variable φ_i ∈ [0, 1] with the e
 low-degree polynomial of the variables.  With ṡ ≥ 0 the three joints' velocity rows at
 a point are one row, ṡ · max_j |q'_j|/V_j ≤ 1, and at the node a bound on ṡ_k
 (:meth:`Layout.node_speed_bounds`): exact, and measured 15 % less time per IPOPT
-iteration at N = 320 (21 instead of 26 rows per interval).  The anchor positions ξ are parameters too, so
-the planner can move one onto the spot where the certification found a violation.
+iteration at N = 320 (21 instead of 26 rows per interval).  The anchor positions ξ are
+parameters too, so the planner can move one onto the spot where the certification found
+a violation.
 
 Construction: the constraints of ONE interval are an SX function, mapped over the N
 intervals (``Function.map``), so building the NLP with its exact derivatives costs about
