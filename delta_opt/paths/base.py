@@ -306,12 +306,18 @@ class PathTrajectory(Trajectory):
         """Path derivatives Q (4, N, 3) at s(t) and the law's ṡ, s̈, s⃛ (3, N, 1),
         cached for the last time array (``verify``/``sample`` ask for several orders
         at the same times)."""
+        Q, L, _ = self._jet_at(t)
+        return Q, L
+
+    def _jet_at(self, t: Array) -> tuple[Array, Array, Array]:
+        """:meth:`_jet` and the path parameter ``self._s(t)`` it was taken at."""
         cache = getattr(self, "_cache", None)
         if cache is None or cache[0].shape != t.shape or not np.array_equal(cache[0], t):
             L = np.stack([self.law._eval(t, k) for k in (1, 2, 3)])[..., None]
-            cache = (t.copy(), self.path.derivatives(self._s(t)), L)
+            s = self._s(t)
+            cache = (t.copy(), self.path.derivatives(s), L, s)
             self._cache = cache
-        return cache[1], cache[2]
+        return cache[1], cache[2], cache[3]
 
     @staticmethod
     def _compose(Q: Array, L: Array, order: int) -> Array:

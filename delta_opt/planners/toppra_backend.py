@@ -465,8 +465,8 @@ class ToppraTrajectory(PathTrajectory):
         E = super()._eval_all(t)
         # the jets are taken at s moved by ≤ 1e-9 of an interval into the law's piece;
         # the position is carried back to the exact s to first order (error ~1e-18 Δ²)
-        Q, _ = self._jet(t)
-        ds = np.clip(self.law._eval(t, 0), 0.0, self.path.length) - self._s(t)
+        Q, _, s_in = self._jet_at(t)
+        ds = np.clip(self.law._eval(t, 0), 0.0, self.path.length) - s_in
         E[0] = Q[0] + Q[1] * ds[:, None]
         return E
 
