@@ -257,3 +257,21 @@ def test_refinement_cuts_each_interval_by_its_predicted_excess():
     out = _split(g, np.array([0, 1]), np.array([2, 4]))
     np.testing.assert_allclose(out, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0])
     np.testing.assert_allclose(_split(g, np.array([2]), 3), [0, 1, 3, 3 + 1 / 3, 3 + 2 / 3, 4])
+
+
+def test_sd_cap_bounds_the_path_speed_and_is_validated():
+    """``sd_cap`` is an extra upper bound on ṡ at the grid points: the solution obeys
+    it where it is below what the limits allow, and is unchanged where it is above."""
+    jp = adept_path(SEED, 0.0125, "g2").joint_path(SEED)
+    gp = make_grid(jp, 100)
+    free = solve_toppra_grid(jp, SEED.limits, gp, interval_samples=1)
+    cap = np.full(len(gp), 0.5 * free.sd.max())
+    capped = solve_toppra_grid(jp, SEED.limits, gp, interval_samples=1, sd_cap=cap)
+    assert capped.sd.max() <= cap[0] * (1 + 1e-9)
+    assert capped.sd.max() >= 0.99 * cap[0]            # the cap is active, not a slowdown
+    loose = solve_toppra_grid(jp, SEED.limits, gp, interval_samples=1,
+                              sd_cap=np.full(len(gp), 10 * free.sd.max()))
+    np.testing.assert_allclose(loose.sd, free.sd, rtol=1e-12, atol=1e-12)
+    for bad in (cap[:-1], np.zeros(len(gp))):
+        with pytest.raises(ValidationError, match="sd_cap"):
+            solve_toppra_grid(jp, SEED.limits, gp, sd_cap=bad)

@@ -252,6 +252,8 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
 
     class _IntervalConstraint(LinearConstraint):  # type: ignore[misc]
         stops = corners
+        #: toppra's x = ṡ² bounds at the grid points (N+1, 2); the array in ``params``
+        xbound = params[6]
         #: q′, q″ at the sub-samples (N, samples + 1, 3), reused by the prediction
         jets = (q1, q2)
 
@@ -297,7 +299,8 @@ class ToppraGrid:
 
 def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
                       sd_start: float = 0.0, sd_end: float = 0.0, interval_samples: int = 4,
-                      end_ramp: bool = False, limit_scale: float = 1.0) -> ToppraGrid:
+                      end_ramp: bool = False, limit_scale: float = 1.0,
+                      sd_cap: ArrayLike | None = None) -> ToppraGrid:
     """Time-optimal (s_i, ṡ_i) on a grid with toppra under our interval constraint.
 
     Parameters
@@ -319,6 +322,8 @@ def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
     limit_scale : float
         Multiply the velocity limit by this factor and the acceleration limit by
         its square (a uniform time scaling of the problem).
+    sd_cap : array_like, shape (N+1,), optional
+        An upper bound on ṡ at each grid point (> 0), on top of the limits.
 
     Raises
     ------
@@ -331,6 +336,12 @@ def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
     with Stopwatch() as sw:
         cons = _interval_constraint(path, gp, lim[0] * limit_scale, lim[1] * limit_scale**2,
                                     interval_samples, end_ramp)
+        if sd_cap is not None:
+            cap = np.asarray(sd_cap, dtype=float)
+            if cap.shape != gp.shape or not np.all(cap > 0):
+                raise ValidationError(f"`sd_cap` must be {len(gp)} values > 0")
+            xb = cons.xbound
+            xb[:, 1] = np.minimum(xb[:, 1], cap**2)
         inst = TOPPRA([cons], _toppra_path(path), gridpoints=gp, solver_wrapper="seidel")
         inst.compute_parameterization(float(sd_start), float(sd_end))
     data = inst.problem_data
