@@ -97,11 +97,41 @@ class Profile:
 # ------------------------------------------------------------------ TOPP-RA warm start
 def _toppra_speed(path: JointPath, limits: Any, grid: int) -> tuple[Array, Array]:
     """Time-optimal ṡ(s) under velocity and acceleration limits on ``grid`` uniform
-    intervals, rest to rest, by the TOPP-RA backend's grid solver.  Returns (s_i, ṡ_i)."""
+    intervals, rest to rest, by the TOPP-RA backend's grid solver, with ṡ capped by the
+    geometric jerk term (:func:`_jerk_speed_cap`).  Returns (s_i, ṡ_i)."""
     from .toppra_backend import solve_toppra_grid
-    sol = solve_toppra_grid(path, limits, np.linspace(0.0, path.length, grid + 1),
-                            interval_samples=1)
+    gp = np.linspace(0.0, path.length, grid + 1)
+    cap = _jerk_speed_cap(path, limits.as_array(), gp, JERK_SPEED_FACTOR)
+    sol = solve_toppra_grid(path, limits, gp, interval_samples=1, sd_cap=cap)
     return np.asarray(sol.s, dtype=float), np.asarray(sol.sd, dtype=float)
+
+
+#: the warm start's TOPP-RA keeps ṡ ≤ c·(J/|q‴|)^(1/3): without it, it drives through the
+#: 2 mm g2 blends of a random path at full speed, the smoothed profile breaks the jerk
+#: limit there by 10⁴-10⁵ and the uniform stretch that fixes that makes the start 17-37x
+#: too slow.  Measured with c = 0.8 on bench_random's tasks 0-15 (seed) and 0-5
+#: (irb360), doubling grid, NLP builds left out: 29 % and 37 % less planning time in
+#: total, the same durations to 0.3 %; on the 8 benchmark paths mixed, 0.88-1.27x
+#: (5 % more in total)
+JERK_SPEED_FACTOR = 0.8
+
+
+def _jerk_speed_cap(path: JointPath, limits: Array, gp: Array, c: float,
+                    sub: int = 8) -> Array:
+    """ṡ at each grid point at most c · min_j (J_j / |q‴_j|)^(1/3) over the two
+    intervals next to it (sampled ``sub`` times each): where only the geometric term
+    q‴ṡ³ of the joint jerk acts, it stays at c³ of the limit."""
+    N = len(gp) - 1
+    th = np.linspace(0.0, 1.0, sub + 1)
+    th[0], th[-1] = 1e-9, 1.0 - 1e-9
+    s = (gp[:-1, None] + th[None, :] * np.diff(gp)[:, None]).ravel()
+    q3 = np.abs(np.asarray(path.derivatives(s))[3]).reshape(N, sub + 1, 3)
+    with np.errstate(divide="ignore"):
+        cap = c * np.cbrt(np.min(limits[2] / np.maximum(q3, 1e-300), axis=2)).min(axis=1)
+    out = np.empty(N + 1)
+    out[0], out[-1] = cap[0], cap[-1]
+    out[1:-1] = np.minimum(cap[:-1], cap[1:])
+    return np.minimum(out, 1e15)
 
 
 def _smooth_phase(s: Array, sd: Array, s0: float, jerk_scale: float,
