@@ -275,6 +275,70 @@ def test_start_stretch_brings_a_start_inside_the_limits(g2, g2_plan, robot):
     assert _start_stretch(jets, h2, u2, w2, v2, a2, anchors, lim, 1) == 1.0
 
 
+def test_start_stretch_honours_per_interval_factors(g2, g2_plan, robot):
+    """With the certify loop's tightened factors the stretch fits the start under
+    them: a factor f on the jerk rows of every interval needs ρ ≥ f^(−1/3) from a start
+    at the limits, and after the stretch the start is inside (ρ = 1 again)."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess, _start_stretch
+    nodes = np.unique(np.concatenate([np.linspace(0.0, g2.length, 97), g2.breakpoints]))
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(g2_plan.law),
+                                   np.zeros(len(nodes), bool))
+    anchors = np.full((1, len(h)), 0.5)
+    jets = nlp.anchor_jets(g2, nodes, anchors)
+    lim = robot.limits.as_array()
+    rho0 = _start_stretch(jets, h, u, w, v, a, anchors, lim, 1)
+    h, u, w, v, a = h * rho0, u / rho0**3, w / rho0**4, v / rho0, a / rho0**2
+    assert _start_stretch(jets, h, u, w, v, a, anchors, lim, 1) == 1.0
+    factors = np.ones((3, len(h)))
+    factors[2] = 0.8
+    rho = _start_stretch(jets, h, u, w, v, a, anchors, lim, 1, factors=factors)
+    assert 1.0 < rho <= 0.8 ** (-1 / 3) * (1 + 2e-3)
+    h, u, w, v, a = h * rho, u / rho**3, w / rho**4, v / rho, a / rho**2
+    assert _start_stretch(jets, h, u, w, v, a, anchors, lim, 1, factors=factors) == 1.0
+
+
+def test_stretched_scaled_variables_are_the_slowed_law(g2_plan):
+    """``_stretched`` on the scaled NLP vector is the uniform time stretch of the law:
+    the same path in ρ times the time, ṡ/ρ at the same s."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess, _law, _stretched
+    nodes = np.asarray(g2_plan.info["nodes"])
+    N = len(nodes) - 1
+    lay = nlp.Layout(N=N, m=1)
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(g2_plan.law),
+                                   np.zeros(N + 1, bool))
+    sc = np.array([h.mean(), v.max(), np.abs(a).max(), np.abs(u).max()])
+    x = lay.join(h / sc[0], u / sc[3], w * sc[0] / sc[3], v / sc[1], a / sc[2],
+                 np.full((1, N), 0.5))
+    fast, slow = _law(nodes, x, sc, lay), _law(nodes, _stretched(x, sc, lay, 1.25), sc, lay)
+    assert slow.duration == pytest.approx(1.25 * fast.duration, rel=1e-12)
+    t = np.linspace(0.0, fast.duration, 301)
+    np.testing.assert_allclose(slow(1.25 * t), fast(t), atol=1e-12)
+    np.testing.assert_allclose(slow(1.25 * t, 1), fast(t, 1) / 1.25, atol=1e-9)
+    assert _stretched(x, sc, lay, 1.0) is x
+
+
+def test_warm_start_speed_cap_follows_the_geometric_jerk(g2, robot):
+    """The warm start's ṡ cap is c·min_j (J_j/|q‴_j|)^(1/3), the smallest over the
+    samples of the intervals next to each grid point, and TOPP-RA's ṡ obeys it."""
+    from delta_opt.planners._casadi_warm import (JERK_SPEED_FACTOR, _jerk_speed_cap,
+                                                 _toppra_speed)
+    lim = robot.limits.as_array()
+    gp = np.linspace(0.0, g2.length, 61)
+    cap = _jerk_speed_cap(g2, lim, gp, 0.8)
+    q3 = np.abs(np.asarray(g2.derivatives(gp))[3])
+    at_points = 0.8 * np.cbrt(np.min(lim[2] / q3, axis=1))
+    assert np.all(cap <= at_points * (1 + 1e-9))
+    assert np.all(cap > 0) and np.all(np.isfinite(cap))
+    s, sd = _toppra_speed(g2, robot.limits, 60)
+    cap_s = _jerk_speed_cap(g2, lim, s, JERK_SPEED_FACTOR)
+    assert np.all(sd <= cap_s * (1 + 1e-6))
+    assert np.any(sd >= 0.99 * cap_s)                   # the cap acts on this path
+
+
 def test_duals_carried_to_a_finer_grid_have_its_shape(g2_plan):
     from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners.casadi_jerk import _map_duals

@@ -70,7 +70,10 @@ the Adept arc path, seed, N = 320: 37 iterations from the infeasible start, 19 f
 stretched one; 62 instead of 195 at N = 80 from TOPP-RA on the g2 path).  A feasible but slow start is worse: from the 4-5-6-7 law (5x the
 optimal time on the g2 Adept path) IPOPT needed more than 1000 iterations on a random
 10-point path, from TOPP-RA 175.  On a finer grid of the doubling, the previous
-optimum is the warm start.
+optimum is the warm start.  A start that needed ρ > 1.25 is solved cold (without the
+old multipliers: its optimum is too far from the start for μ = 1e-6), and after each
+certify round the tightened optimum is stretched again the same way, so that every
+re-solve starts inside its new bounds.
 
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
 duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exact Hessian
@@ -122,6 +125,13 @@ _AIM = 1.0 - 1e-3
 _WEIGHTS = (0.2, 0.4, 0.4)
 #: an explicit grid of at least 4x this is warm-started from a 4x coarser solve
 _PRESOLVE_MIN = 40
+#: a first solve whose start had to be slowed down by more than this (the optimum of a
+#: coarse presolve that breaks the jerk limit at the new check points by ρ³ ≈ 2-10x) is
+#: started cold, without the old multipliers: measured on 16 random 10-30-point g2
+#: paths at 12 intervals per piece (ρ 1.3-2.2), cold took 30-46 IPOPT iterations, the
+#: warm start 22-30 but 58-185 on 5 of them (18 % less time in total); on the benchmark
+#: paths (ρ 1.05-1.17) the warm start is 1.1-3x faster
+_COLD_RHO = 1.25
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -173,7 +183,9 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         certify rounds), ``solve_time`` [s] (whole call), ``grid``, ``stops`` [m],
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
         ``presolve_grid``, ``presolve_iterations``), ``convergence`` (grids,
-        durations [s], relative change, converged), ``certify_rounds``,
+        durations [s], relative change, converged), ``certify_rounds``, ``solves``
+        (per IPOPT call of the returned grid: status, iterations, time [s], the uniform
+        time ``stretch`` ρ its start needed, and whether it was ``warm``-started),
         ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios).
 
     Raises
@@ -431,10 +443,13 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
 
 
 def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array,
-                   anchors: Array, limits: Array, m: int, phi: Array | None = None) -> float:
+                   anchors: Array, limits: Array, m: int, phi: Array | None = None,
+                   factors: Array | None = None) -> float:
     """Uniform time stretch ρ ≥ 1 that brings a start inside the limits at the NLP's
     check points (node, anchors, end of each interval): 1 if it is inside, else
-    ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r (1e-3 to spare)."""
+    ρ = max(r_v, √r_a, ∛r_j) · (1 + 1e-3) for the worst ratios r (1e-3 to spare).
+    ``factors`` (3, N): per-interval bounds of the velocity, acceleration and jerk
+    ratios (the certify loop's tightened rows); 1 where omitted."""
     N = len(h)
     J = jets.reshape(N, m + 2, 3, 3)                 # interval, point, order, joint
     if phi is None:                                  # the anchors' time fractions (m, N)
@@ -446,9 +461,12 @@ def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array
     sdd = (A0 + th * (U + th * W / 2))[..., None]
     sddd = (U + th * W)[..., None]
     q1, q2, q3 = J[:, :, 0], J[:, :, 1], J[:, :, 2]
-    rv = float((np.abs(q1 * sd) / limits[0]).max())
-    ra = float((np.abs(q2 * sd**2 + q1 * sdd) / limits[1]).max())
-    rj = float((np.abs(q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd) / limits[2]).max())
+    lim = [np.asarray(limits[i], dtype=float) for i in range(3)]
+    if factors is not None:
+        lim = [lim[i] * factors[i][:, None, None] for i in range(3)]
+    rv = float((np.abs(q1 * sd) / lim[0]).max())
+    ra = float((np.abs(q2 * sd**2 + q1 * sdd) / lim[1]).max())
+    rj = float((np.abs(q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd) / lim[2]).max())
     r = max(rv, math.sqrt(ra), math.cbrt(rj))
     return r * (1.0 + 1e-3) if r > 1.0 else 1.0
 
@@ -525,7 +543,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     iterations = 0
     solves = []
     lam: tuple[Array, Array] | None = None
-    if duals is not None:
+    if duals is not None and rho <= _COLD_RHO:   # else too far off for a warm start
         lam = _map_duals(*duals, nodes, m)
     warm_solver = None
     r = np.zeros((3, N))
@@ -550,7 +568,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         x_start = x
         sol, status, it, dt = _run(slv, args)
         iterations += it
-        solves.append({"status": status, "iterations": it, "time": dt})
+        solves.append({"status": status, "iterations": it, "time": dt, "stretch": rho,
+                       "warm": lam is not None})
         x = np.asarray(sol["x"]).ravel()
         if status not in _OK or not np.all(np.isfinite(x)):
             # IPOPT can end in a point of local infeasibility (measured: irb360, g2
@@ -603,6 +622,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         factors[hit] *= (_AIM / r[hit]) ** gam[hit]
         gam[hit] *= 2.0
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        # the tightened rows make the optimum infeasible (by the excess r − 1 at the spot),
+        # and IPOPT warm-started outside its bounds went into restoration (seed waypoints
+        # arc path: 18 iterations, 10 of them restoration).  Slowed down uniformly to fit
+        # them, the re-solve starts inside: measured 0.87-1.04x the planning time on the 8
+        # benchmark paths (that one 11 iterations), 0.75-1.01x on 6 random 10-30-point ones
+        rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
+                             lay.split(x)[5], factors)
+        x = _stretched(x, sc, lay, rho)
     raise SolverError(f"limits still exceeded between check points after {max_certify} "
                       f"certify rounds on grid {N} (worst ratio {r.max():.6f})",
                       status="not_certified", best=traj)
@@ -641,6 +668,21 @@ def _run(solver: Any, args: dict[str, Any]) -> tuple[Any, str, int, float]:
     st = solver.stats()
     return (sol, str(st.get("return_status", "unknown")), int(st.get("iter_count", 0)),
             time.perf_counter() - ts)
+
+
+def _physical(x: Array, sc: Array, lay: nlp.Layout) -> tuple[Array, ...]:
+    """h, u, w, v, a in physical units from the scaled NLP variables."""
+    h, u, w, v, a, _ = lay.split(x)
+    return h * sc[0], u * sc[3], w * sc[3] / sc[0], v * sc[1], a * sc[2]
+
+
+def _stretched(x: Array, sc: Array, lay: nlp.Layout, rho: float) -> Array:
+    """The scaled variables of the law slowed down uniformly in time by ρ ≥ 1
+    (h·ρ, s⃛/ρ³, s⁗/ρ⁴, ṡ/ρ, s̈/ρ²; the anchors' time fractions unchanged)."""
+    if rho <= 1.0:
+        return x
+    h, u, w, v, a, phi = lay.split(x)
+    return lay.join(h * rho, u / rho**3, w / rho**4, v / rho, a / rho**2, phi)
 
 
 def _law(nodes: Array, x: Array, sc: Array, lay: nlp.Layout) -> PiecewiseTimeLaw:
