@@ -384,3 +384,29 @@ def test_node_speed_bound_is_the_tightest_joint():
     b = lay.node_speed_bounds(jets, lim, np.array([1.0, 1.0, 0.5]))
     np.testing.assert_allclose(b[[0, 2]], [1.0, 0.5 * 2.0 / 4.0])
     assert b[1] == np.inf
+
+
+def test_a_stalled_certify_loop_moves_on_to_the_next_grid(small, robot, monkeypatch):
+    """In the doubling, a grid whose certify loop stalls (``not_certified``) only
+    warm-starts the next grid and is listed as ``uncertified``; with an explicit grid
+    the error is raised."""
+    import delta_opt.planners.casadi_jerk as cj
+    real = cj._solve_grid
+    calls = []
+
+    def stall_first(*args, **kw):
+        traj = real(*args, **kw)
+        calls.append(args[5])
+        if len(calls) == 1:
+            raise SolverError("stalled", status="not_certified", best=traj)
+        return traj
+
+    monkeypatch.setattr(cj, "_solve_grid", stall_first)
+    traj = cj.plan_casadi_jerk(small, robot, initial_grid=16)
+    conv = traj.info["convergence"]
+    assert conv["uncertified"] == [calls[0]]
+    assert calls[0] not in conv["grids"] and len(conv["grids"]) >= 2
+    assert conv["converged"] and traj.verify(robot).ok
+    calls.clear()
+    with pytest.raises(SolverError, match="not_certified"):
+        cj.plan_casadi_jerk(small, robot, grid=16)

@@ -183,9 +183,11 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         certify rounds), ``solve_time`` [s] (whole call), ``grid``, ``stops`` [m],
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
         ``presolve_grid``, ``presolve_iterations``), ``convergence`` (grids,
-        durations [s], relative change, converged), ``certify_rounds``, ``solves``
-        (per IPOPT call of the returned grid: status, iterations, time [s], the uniform
-        time ``stretch`` ρ its start needed, and whether it was ``warm``-started),
+        durations [s], relative change, converged, and the ``uncertified`` grids of the
+        doubling whose certify loop stalled and which only warm-started the next),
+        ``certify_rounds``, ``solves`` (per IPOPT call of the returned grid: status,
+        iterations, time [s], the uniform time ``stretch`` ρ its start needed, and
+        whether it was ``warm``-started),
         ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios).
 
     Raises
@@ -244,6 +246,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             grids.append(n)
             n *= 2
     history: list[tuple[int, float]] = []
+    uncertified: list[int] = []
     result: PathTrajectory | None = None
     prev: PathTrajectory | None = None
     converged = grid is not None
@@ -264,8 +267,23 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             warm_info["presolve_grid"] = None   # keep the TOPP-RA guess
     errors = None
     for n in grids:
-        traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points, opts,
-                           regularisation, max_certify, duals=duals, errors=errors)
+        try:
+            traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points,
+                               opts, regularisation, max_certify, duals=duals, errors=errors)
+        except SolverError as exc:
+            best = exc.best
+            if (grid is not None or exc.status != "not_certified" or n == grids[-1]
+                    or not isinstance(best, PathTrajectory)):
+                raise
+            # the certify loop stalled on this grid (measured: irb360 random task 23 at
+            # 224 intervals, a bulge left at 1.0042 of the jerk limit after 12 rounds):
+            # the next grid has twice the check points; this one's optimum only starts it
+            # and does not count for the convergence test
+            uncertified.append(n)
+            prev, errors = None, None
+            prof = Profile.from_law(best.law)
+            duals = best._duals  # type: ignore[attr-defined]
+            continue
         history.append((n, traj.duration))
         if prev is not None:
             change = abs(traj.duration - prev.duration) / traj.duration
@@ -281,7 +299,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         duals = traj._duals  # type: ignore[attr-defined]
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
-            "relative_change": change, "rtol": rtol, "converged": converged}
+            "relative_change": change, "rtol": rtol, "converged": converged,
+            "uncertified": uncertified}
     result.info.update({"solve_time": time.perf_counter() - t_start,
                         "warm_start": warm_info, "convergence": conv})
     if not converged:
