@@ -175,7 +175,7 @@ def _toppra_path(path: JointPath) -> Any:
 
 
 def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: Array,
-                         samples: int, end_ramp: bool) -> Any:
+                         samples: int, end_ramp: bool, sd_cap: Array | None = None) -> Any:
     """The toppra canonical-linear constraint of our constant-s̈ trajectory.
 
     Rows, normalised by the limits so that F and g are the same at every stage:
@@ -183,7 +183,7 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
     and q'_j² (x + 2 θ_k Δ u) / v_j² ≤ 1 for the interior θ_k; derivatives at
     s_i + θ_k Δ_i (one-sided at the interval's ends).  The velocity at the grid
     points is toppra's x bound.  The last stage (no interval after it) gets the
-    collocation rows at s_N.
+    collocation rows at s_N.  ``sd_cap`` (N+1,): an extra bound on ṡ at the grid points.
     """
     from toppra.constraint import DiscretizationType, LinearConstraint
 
@@ -215,6 +215,8 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
         xb = np.min(np.where(np.abs(q1g) > 0, vmax**2 / np.maximum(q1g**2, 1e-300), np.inf),
                     axis=1)
     xbound = np.stack([np.zeros(N + 1), np.minimum(xb, X_CAP)], axis=1)
+    if sd_cap is not None:
+        xbound[:, 1] = np.minimum(xbound[:, 1], sd_cap**2)
     # a sharp corner (q' jumps at a grid point: the path's tangent turns there) can
     # only be passed at rest, else q̇ jumps.  toppra's seidel LP fails on an x bound
     # of exactly 0 inside the path, so it gets 1e-14 and ṡ is set to 0 afterwards
@@ -252,8 +254,6 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
 
     class _IntervalConstraint(LinearConstraint):  # type: ignore[misc]
         stops = corners
-        #: toppra's x = ṡ² bounds at the grid points (N+1, 2); the array in ``params``
-        xbound = params[6]
         #: q′, q″ at the sub-samples (N, samples + 1, 3), reused by the prediction
         jets = (q1, q2)
 
@@ -334,14 +334,11 @@ def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
     gp = np.asarray(gridpoints, dtype=float)
     lim = limits.as_array()
     with Stopwatch() as sw:
+        cap = None if sd_cap is None else np.asarray(sd_cap, dtype=float)
+        if cap is not None and (cap.shape != gp.shape or not np.all(cap > 0)):
+            raise ValidationError(f"`sd_cap` must be {len(gp)} values > 0")
         cons = _interval_constraint(path, gp, lim[0] * limit_scale, lim[1] * limit_scale**2,
-                                    interval_samples, end_ramp)
-        if sd_cap is not None:
-            cap = np.asarray(sd_cap, dtype=float)
-            if cap.shape != gp.shape or not np.all(cap > 0):
-                raise ValidationError(f"`sd_cap` must be {len(gp)} values > 0")
-            xb = cons.xbound
-            xb[:, 1] = np.minimum(xb[:, 1], cap**2)
+                                    interval_samples, end_ramp, cap)
         inst = TOPPRA([cons], _toppra_path(path), gridpoints=gp, solver_wrapper="seidel")
         inst.compute_parameterization(float(sd_start), float(sd_end))
     data = inst.problem_data
