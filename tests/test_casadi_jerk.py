@@ -410,3 +410,17 @@ def test_a_stalled_certify_loop_moves_on_to_the_next_grid(small, robot, monkeypa
     calls.clear()
     with pytest.raises(SolverError, match="not_certified"):
         cj.plan_casadi_jerk(small, robot, grid=16)
+
+
+def test_solver_cache_drops_the_least_recently_used(monkeypatch):
+    """The NLP cache keeps the solvers last used: a hit refreshes an entry, and the one
+    dropped when full is the least recently used, not the oldest built."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    monkeypatch.setattr(nlp, "_CACHE", {})
+    monkeypatch.setattr(nlp, "_CACHE_MAX", 2)
+    assert nlp.get_solver(4, 1, None, 0.0)[2]          # built
+    assert nlp.get_solver(5, 1, None, 0.0)[2]
+    assert not nlp.get_solver(4, 1, None, 0.0)[2]      # a hit: 4 is now the newest
+    assert nlp.get_solver(6, 1, None, 0.0)[2]          # full: drops 5, keeps 4
+    assert not nlp.get_solver(4, 1, None, 0.0)[2]
+    assert nlp.get_solver(5, 1, None, 0.0)[2]          # 5 was dropped: built again

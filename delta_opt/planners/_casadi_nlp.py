@@ -191,6 +191,11 @@ class Layout:
 
 
 _CACHE: dict[Any, tuple[Any, Layout]] = {}
+#: solvers kept, least recently used dropped first.  A doubling uses a cold and a warm
+#: solver per grid size, and bench_random's 3-10-point tasks start on 40-112 intervals
+#: and double up to 640-1792: with 24 kept and the oldest dropped, tasks kept rebuilding
+#: the small grids every task needs (1-7 s each)
+_CACHE_MAX = 48
 
 
 def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
@@ -210,10 +215,10 @@ def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
     opts.update(ipopt_options or {})
     key = (N, m, tuple(sorted((k, repr(v)) for k, v in opts.items())), regularisation)
     if key in _CACHE:
-        s, lay = _CACHE[key]
+        s, lay = _CACHE[key] = _CACHE.pop(key)      # now the most recently used
         return s, lay, False
     solver, lay = _build(N, m, opts, regularisation)
-    if len(_CACHE) >= 24:  # keep memory bounded (an expanded N = 640 NLP is ~10 MB)
+    if len(_CACHE) >= _CACHE_MAX:  # keep memory bounded (an expanded N = 640 NLP is ~10 MB)
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (solver, lay)
     return solver, lay, True
