@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from . import _validate as V
 from .errors import ValidationError, WorkspaceError
-from .paths.base import Array, CartesianPath
+from .paths.base import Array, CartesianPath, check_samples
 from .paths.blend import BlendStyle, WaypointPath, waypoint_path
 from .paths.geometry import Circle
 
@@ -64,9 +64,7 @@ def check_path(robot: DeltaRobot, path: CartesianPath, density: float = 5000.0) 
     """Raise ``WorkspaceError`` naming the arc length s [m] and the point where the path
     leaves the reachable workspace or the joint range (dense grid, ``density`` points/m,
     plus the path's breakpoints)."""
-    n = max(100, int(path.length * density))
-    s = np.unique(np.concatenate([np.linspace(0.0, path.length, n), path.breakpoints]))
-    p = path(s)
+    s, p = check_samples(path, density)
     ok = robot.reachable(p)
     if not np.all(ok):
         i = int(np.argmin(ok))

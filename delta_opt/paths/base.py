@@ -148,6 +148,15 @@ def path_jumps(path: JointPath, rtol: float = 1e-6) -> tuple[Array, Array]:
     return bp[j1], bp[j2 & ~j1]
 
 
+def check_samples(path: CartesianPath, density: float = 5000.0) -> tuple[Array, Array]:
+    """The dense grid on which a Cartesian path is checked against the workspace:
+    ``density`` points per metre (at least 100) plus the path's breakpoints.
+    Returns (s, p(s))."""
+    n = max(100, int(path.length * density))
+    s = np.unique(np.concatenate([np.linspace(0.0, path.length, n), path.breakpoints]))
+    return s, path(s)
+
+
 class CartesianJointPath(JointPath):
     """q(s) = IK(p(s)) for a Cartesian path, derivatives by IK jets (no finite differences).
 
@@ -161,9 +170,7 @@ class CartesianJointPath(JointPath):
         from ..kinematics.numeric import ik_mask
         self.robot = robot
         self.cartesian = path
-        n = max(100, int(path.length * check_density))
-        s = np.unique(np.concatenate([np.linspace(0, path.length, n), path.breakpoints]))
-        p = path(s)
+        s, p = check_samples(path, check_density)
         q, ok = ik_mask(robot.geometry, p)
         if not np.all(ok):
             i = int(np.argmin(ok))
