@@ -80,7 +80,7 @@ def _adept_plots(results: list, robot: Any, out: Path, rho: float) -> None:
     if not good:
         return
     rows = [dict(name=r.name, variant=r.variant, one_way=r.one_way, cycle=r.cycle,
-                 verified=r.verified) for r in good]
+                 verified=r.verified, verified_va=r.verified_va) for r in good]
     fig = viz.plot_comparison(rows, title=f"Adept cycle, robot {robot.name}",
                               path=out / "adept_comparison.png")
     plt.close(fig)

@@ -65,6 +65,13 @@ class MethodResult:
     violations: list[str] = field(default_factory=list)
     trajectory: Any = field(default=None, repr=False)
 
+    @property
+    def verified_va(self) -> bool:
+        """A method without a jerk limit whose velocity and acceleration hold on the dense
+        grid (its jerk is unbounded by design: shown as "v,a only")."""
+        return (not self.verified and not self.jerk_limited and self.velocity_ratio is not None
+                and max(self.velocity_ratio, self.acceleration_ratio or 0.0) <= 1 + 1e-9)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("trajectory")
@@ -233,10 +240,7 @@ def format_table(results: list[MethodResult], robot_name: str = "") -> str:
         dev = (f"clear {r.clearance_mm:+.3f}" if r.clearance_mm is not None else
                f(r.path_deviation_mm, ".3f"))
         jr = "unbounded" if r.jerk_ratio is None else f"{r.jerk_ratio:.3f}"
-        ver = "yes" if r.verified else ("v,a only" if not r.jerk_limited and r.velocity_ratio
-                                        is not None and max(r.velocity_ratio,
-                                                            r.acceleration_ratio or 0) <= 1 + 1e-9
-                                        else "no")
+        ver = "yes" if r.verified else ("v,a only" if r.verified_va else "no")
         lines.append(f"| {r.name} | {r.variant} | {r.one_way:.4f} | {r.cycle:.4f} | "
                      f"{r.picks_per_minute:.1f} | {f(r.planning_time_ms, '.0f')} | "
                      f"{f(r.velocity_ratio, '.3f')} | {f(r.acceleration_ratio, '.3f')} | {jr} | "

@@ -869,7 +869,9 @@ def plot_comparison(results: Sequence[Mapping[str, Any]], *, sort: bool = True,
     ----------
     results : sequence of dict
         Each with ``name``, ``one_way`` [s] and ``cycle`` [s]; optional ``verified``
-        (bool; a method that does not verify is drawn hatched and marked "✗") and
+        (bool; a method that does not verify is drawn hatched and marked "✗"),
+        ``verified_va`` (bool; not verified only because its jerk is unbounded by design,
+        velocity and acceleration hold: drawn lightly hatched and marked "v, a only") and
         ``variant`` (shown after the name).
     sort : bool
         Fastest method on top.
@@ -902,13 +904,14 @@ def plot_comparison(results: Sequence[Mapping[str, Any]], *, sort: bool = True,
     one = np.array([float(r["one_way"]) for r in rows])
     cyc = np.array([float(r["cycle"]) for r in rows])
     ok = [bool(r.get("verified", True)) for r in rows]
+    va = [not good and bool(r.get("verified_va", False)) for r, good in zip(rows, ok)]
     b1 = ax.barh(y + hgt / 2, cyc * 1e3, height=hgt, color="tab:blue", label="cycle")
     b2 = ax.barh(y - hgt / 2, one * 1e3, height=hgt, color="tab:cyan", label="one way")
     for k, good in enumerate(ok):
         if not good:
             for b in (b1[k], b2[k]):
-                b.set_hatch("xx")
-                b.set_edgecolor("tab:red")
+                b.set_hatch("//" if va[k] else "xx")
+                b.set_edgecolor("tab:gray" if va[k] else "tab:red")
     xmax = cyc.max() * 1e3
     for k in range(len(rows)):
         ax.text(cyc[k] * 1e3 + 0.01 * xmax, y[k] + hgt / 2, f"{cyc[k] * 1e3:.0f} ms",
@@ -916,12 +919,14 @@ def plot_comparison(results: Sequence[Mapping[str, Any]], *, sort: bool = True,
         ax.text(one[k] * 1e3 + 0.01 * xmax, y[k] - hgt / 2, f"{one[k] * 1e3:.0f} ms",
                 va="center", fontsize=8)
     names = [str(r["name"]) + (f" ({r['variant']})" if r.get("variant") else "")
-             + ("" if good else "  ✗ not verified") for r, good in zip(rows, ok)]
+             + ("" if good else "  v, a only (jerk unbounded)" if v else "  ✗ not verified")
+             for r, good, v in zip(rows, ok, va)]
     ax.set_yticks(y, names)
-    ax.set_xlim(0, xmax * 1.15)
+    ax.set_xlim(0, xmax * 1.2)          # room for the last bar's label
     ax.set_xlabel("time [ms]")
     ax.grid(True, axis="x", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    # fastest on top (sorted): the short bars leave the upper right free
+    ax.legend(fontsize=8, loc="upper right")
     ax.set_title(title or "Adept cycle: time per method")
     return _save(fig, path)
 

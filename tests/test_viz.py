@@ -161,6 +161,12 @@ def test_comparison(tmp_path):
     labels = [t.get_text() for t in ax.get_yticklabels()]
     assert any("not verified" in s and "toppra" in s for s in labels)
     _png_ok(tmp_path / "c.png")
+    # not verified only because the jerk is unbounded by design: said so, not "✗"
+    res.append({"name": "trapezoid", "one_way": 0.25, "cycle": 0.50, "verified": False,
+                "verified_va": True})
+    labels = [t.get_text() for t in viz.plot_comparison(res).axes[0].get_yticklabels()]
+    assert any("v, a only" in s and "trapezoid" in s and "✗" not in s for s in labels)
+    assert any("not verified" in s and "toppra" in s for s in labels)
     with pytest.raises(ValidationError, match="cycle"):
         viz.plot_comparison([{"name": "x", "one_way": 0.1}])
     with pytest.raises(ValidationError, match="one_way"):
@@ -226,3 +232,19 @@ def test_path_3d_with_task_and_workspace_reach_colouring():
     assert len(fig.axes[1].patches) == 0          # … not in the horizontal one
     with pytest.raises(ValidationError, match="color"):
         viz.plot_workspace(ROBOT, color="rainbow")
+
+
+def test_method_result_says_v_a_only_for_an_unbounded_jerk_by_design():
+    """A method without a jerk limit whose velocity and acceleration hold is "v,a only"
+    in the table (and ``verified_va`` for the plot); broken limits are "no"."""
+    from delta_opt.compare import MethodResult, format_table
+    kw = dict(name="TOPP-RA", variant="g2", family="planner", one_way=0.26, cycle=0.52,
+              picks_per_minute=113.8, planning_time_ms=10.0, jerk_ratio=None,
+              jerk_limited=False, status="Ok")
+    va = MethodResult(velocity_ratio=0.999, acceleration_ratio=1.0, **kw)
+    bad = MethodResult(velocity_ratio=0.999, acceleration_ratio=1.01, **kw)
+    limited = MethodResult(velocity_ratio=0.9, acceleration_ratio=0.9,
+                           **{**kw, "jerk_limited": True})
+    assert va.verified_va and not bad.verified_va and not limited.verified_va
+    rows = format_table([va, bad]).splitlines()[2:]
+    assert "| v,a only |" in rows[0] and "| no |" in rows[1]
