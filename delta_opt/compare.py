@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable
 import numpy as np
 
 from .errors import DeltaOptError, ValidationError
+from .trajectory import VERIFY_RTOL
 
 if TYPE_CHECKING:  # pragma: no cover
     from .robot import DeltaRobot
@@ -70,7 +71,8 @@ class MethodResult:
         """A method without a jerk limit whose velocity and acceleration hold on the dense
         grid (its jerk is unbounded by design: shown as "v,a only")."""
         return (not self.verified and not self.jerk_limited and self.velocity_ratio is not None
-                and max(self.velocity_ratio, self.acceleration_ratio or 0.0) <= 1 + 1e-9)
+                and max(self.velocity_ratio, self.acceleration_ratio or 0.0)
+                <= 1 + VERIFY_RTOL)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

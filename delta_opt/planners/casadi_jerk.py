@@ -705,9 +705,8 @@ def _stretched(x: Array, sc: Array, lay: nlp.Layout, rho: float) -> Array:
 
 
 def _law(nodes: Array, x: Array, sc: Array, lay: nlp.Layout) -> PiecewiseTimeLaw:
-    h, u, w, v, a, _ = lay.split(x)
-    H, U, V, A = h * sc[0], u * sc[3], v[:-1] * sc[1], a[:-1] * sc[2]
-    W = w * sc[3] / sc[0]
+    H, U, W, V, A = _physical(x, sc, lay)
+    V, A = V[:-1], A[:-1]
     breaks = np.concatenate([[0.0], np.cumsum(H)])
     coeffs = np.vstack([W / 24.0, U / 6.0, A / 2.0, V, nodes[:-1]])
     return PiecewiseTimeLaw(breaks, coeffs)
@@ -732,9 +731,8 @@ def _interval_ratios(traj: PathTrajectory, path: JointPath, limits: Array, nodes
     grid (``_CERT_POINTS`` + 1 points of each interval, the end from inside, and with
     ``dense`` the verify grid too), with the exact IK jets."""
     N = lay.N
-    h, u, w, v, a, _ = lay.split(x)
-    H, U, V, A = h * sc[0], u * sc[3], v[:-1] * sc[1], a[:-1] * sc[2]
-    W = w * sc[3] / sc[0]
+    H, U, W, V, A = _physical(x, sc, lay)
+    V, A = V[:-1], A[:-1]
     breaks = np.concatenate([[0.0], np.cumsum(H)])
     # the end point from inside (1 − 1e-9): at a node where q''' jumps the left jets belong
     # to this interval's jerk, the right ones to the next
