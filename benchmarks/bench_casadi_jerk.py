@@ -95,6 +95,7 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
         "one_way_s": traj.duration, "cycle_s": 2 * traj.duration,
         "status": traj.info["status"], "iterations": traj.info["iterations"],
         "certify_rounds": traj.info["certify_rounds"], "stops": len(traj.info["stops"]) - 2,
+        "relaxation_gap": traj.info["relaxation_gap"],
         "grid": N, "convergence": conv,
         "worst_ratio": rep.worst, "verified": rep.ok,
         "cartesian_deviation_mm": 1e3 * traj.cartesian_deviation(),
@@ -113,7 +114,7 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
         "gain_vs_fastest_baseline": 1.0 - traj.duration / fastest,
     }
     print(f"{robot.name:7s} {name:14s} T={traj.duration:.4f}s  grids {conv['grids']} "
-          f"Δ={conv['relative_change']:.2%}  v/a/j {rep.worst['velocity']:.4f}/"
+          f"Δ={conv['relative_change']:.2%}  certify +{traj.info['relaxation_gap']:.2%}  v/a/j {rep.worst['velocity']:.4f}/"
           f"{rep.worst['acceleration']:.4f}/{rep.worst['jerk']:.4f}  "
           f"4567 {base['poly4567']['duration']:.4f} scurve {base['scurve']['duration']:.4f} "
           f"(-{out['gain_vs_fastest_baseline']:.1%})  toppra {out['toppra_one_way_s']:.4f}  "
@@ -179,11 +180,19 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
            for n in counts if any(r["n"] == n for r in good)}
     med_tp = {n: statistics.median([r["toppra_time_s"] for r in good if r["n"] == n])
               for n in med}
+    # the grid grows faster than the waypoints (12 intervals per piece, 2n - 3 pieces):
+    # the slope against the grid is the one to compare with linear growth in size
+    med_n = {n: statistics.median([r["grid"] for r in good if r["n"] == n]) for n in med}
     return {"style": "g2", "intervals_per_piece": per_piece, "rows": rows,
             "median_plan_time_s": med, "median_toppra_time_s": med_tp,
             "slope_vs_waypoints": _slope(list(med), list(med.values())) if len(med) > 1
             else math.nan,
             "toppra_slope_vs_waypoints": _slope(list(med_tp), list(med_tp.values()))
+            if len(med_tp) > 1 else math.nan,
+            "median_grid": med_n,
+            "slope_vs_grid": _slope(list(med_n.values()), list(med.values()))
+            if len(med) > 1 else math.nan,
+            "toppra_slope_vs_grid": _slope(list(med_n.values()), list(med_tp.values()))
             if len(med_tp) > 1 else math.nan}
 
 

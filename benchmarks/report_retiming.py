@@ -51,6 +51,13 @@ def durations(tr: dict[str, Any], cj: dict[str, Any]) -> list[str]:
         out.append(f"| {robot} | {task} | {tp} | {rk} | {t['one_way_s']:.4f} s "
                    f"| {t['fastest_baseline_s']:.4f} s | {-100 * t['gain_vs_fastest_baseline']:+.1f} % "
                    f"| {t['grid']} ({100 * c['relative_change']:.2f} %) |")
+    gaps = [t["relaxation_gap"] for t in cj["tasks"] if "relaxation_gap" in t]
+    if gaps:
+        out.append("")
+        out.append(f"What certification cost: the CasADi durations are {100 * min(gaps):.2f}–"
+                   f"{100 * max(gaps):.2f} % above the first solve of their grid, which "
+                   f"holds the limits at the NLP's check points only (a lower bound on that "
+                   f"grid).")
     return out
 
 
@@ -126,6 +133,12 @@ def scaling(cj: dict[str, Any]) -> list[str]:
     if "toppra_slope_vs_waypoints" in w:
         line += f", TOPP-RA {w['toppra_slope_vs_waypoints']:.2f}"
     out.append(line + ".")
+    if "slope_vs_grid" in w:
+        out.append(f"The grid grows faster than the waypoints (12 intervals per piece, 2n − 3 "
+                   f"pieces; {min(w['median_grid'].values()):.0f} → "
+                   f"{max(w['median_grid'].values()):.0f} intervals): against the grid, the "
+                   f"slope is CasADi {w['slope_vs_grid']:.2f}, TOPP-RA "
+                   f"{w['toppra_slope_vs_grid']:.2f}.")
     return out
 
 

@@ -80,6 +80,20 @@ def test_registry_and_info(g2_plan):
     assert np.isfinite(g2_plan.duration) and g2_plan.duration > 0
 
 
+def test_relaxation_gap_is_the_excess_over_the_first_solve(g2, g2_plan, robot):
+    """``relaxation_gap`` compares the certified duration with the grid's first solve,
+    which holds the limits at the check points only (a lower bound): that solve is
+    the best trajectory of a run stopped after one certify round."""
+    gap = g2_plan.info["relaxation_gap"]
+    assert g2_plan.info["certify_rounds"] >= 2      # else the gap would be 0 trivially
+    with pytest.raises(SolverError) as exc:
+        plan_casadi_jerk(g2, robot, grid=80, max_certify=1)
+    relaxed = exc.value.best.duration
+    assert relaxed < g2_plan.duration
+    assert gap == pytest.approx(g2_plan.duration / relaxed - 1.0, rel=1e-9)
+    assert 0.0 < gap < 0.01
+
+
 @pytest.mark.parametrize("name", ["g2_plan", "arc_plan"])
 def test_rest_at_both_ends_and_path_followed(name, request):
     traj = request.getfixturevalue(name)

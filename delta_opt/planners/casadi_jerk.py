@@ -185,7 +185,10 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``presolve_grid``, ``presolve_iterations``), ``convergence`` (grids,
         durations [s], relative change, converged, and the ``uncertified`` grids of the
         doubling whose certify loop stalled and which only warm-started the next),
-        ``certify_rounds``, ``solves`` (per IPOPT call of the returned grid: status,
+        ``certify_rounds``, ``relaxation_gap`` (the duration's excess over the
+        first, relaxed solve of the returned grid, whose limits hold at the check points
+        only: what certification cost, at most, against the fastest timing on that
+        grid near this optimum), ``solves`` (per IPOPT call of the returned grid: status,
         iterations, time [s], the uniform time ``stretch`` ρ its start needed, and
         whether it was ``warm``-started),
         ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios).
@@ -569,6 +572,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     traj: PathTrajectory | None = None
     p = lay.params(ds, anchors, jets, sc, limits)
     vmax = np.full(N + 1, inf)
+    relaxed = math.nan
     for rnd in range(1, max_certify + 1):
         lbg, ubg = lay.g_bounds(*factors)
         vmax[:N] = lay.node_speed_bounds(jets, limits, factors[0]) / sc[1]
@@ -616,6 +620,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         if not certify:
             traj.info["iterations"] = iterations
             return traj
+        if rnd == 1:
+            # the limits at the check points only (factors 1 − _MARGIN): a relaxation
+            # of the dense-grid limits on this grid, whose duration bounds the certified
+            # timings near this optimum from below
+            relaxed = traj.duration
         # certification: the sub-grid of every interval first (cheap); only when it
         # passes, the 20 kHz verify grid, which localises the rare miss for a re-solve
         r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=False)
@@ -626,7 +635,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                     "method": "casadi-jerk", "status": status, "iterations": iterations,
                     "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
                     "solves": solves, "build_time": build_time, "verify": rep.worst,
-                    "nodes": nodes.tolist()})
+                    "nodes": nodes.tolist(),
+                    "relaxation_gap": traj.duration / relaxed - 1.0})
                 return traj
             if rep.joint_margin < 0:   # a property of the path, not of the timing
                 raise SolverError("dense-grid verification failed: "
