@@ -114,7 +114,8 @@ def bench_task(robot: DeltaRobot, name: str, cart: Any, repeats: int) -> dict[st
         "gain_vs_fastest_baseline": 1.0 - traj.duration / fastest,
     }
     print(f"{robot.name:7s} {name:14s} T={traj.duration:.4f}s  grids {conv['grids']} "
-          f"Δ={conv['relative_change']:.2%}  certify +{traj.info['relaxation_gap']:.2%}  v/a/j {rep.worst['velocity']:.4f}/"
+          f"Δ={conv['relative_change']:.2%}  certify +{traj.info['relaxation_gap']:.2%}  "
+          f"v/a/j {rep.worst['velocity']:.4f}/"
           f"{rep.worst['acceleration']:.4f}/{rep.worst['jerk']:.4f}  "
           f"4567 {base['poly4567']['duration']:.4f} scurve {base['scurve']['duration']:.4f} "
           f"(-{out['gain_vs_fastest_baseline']:.1%})  toppra {out['toppra_one_way_s']:.4f}  "
