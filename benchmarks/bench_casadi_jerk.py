@@ -51,6 +51,19 @@ from delta_opt.tasks import random_waypoints, waypoints_path
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
 RESULTS = Path(__file__).resolve().parent / "results" / "casadi_jerk.json"
+#: the benchmark paths, by name: robot -> Cartesian path
+TASKS = {"adept-path arc": lambda r: adept_path(r, style="arc"),
+         "adept-path g2": lambda r: adept_path(r, style="g2"),
+         "waypoints arc": lambda r: waypoints_path(r, style="arc"),
+         "waypoints g2": lambda r: waypoints_path(r, style="g2")}
+
+
+def random_task(robot: DeltaRobot, n: int, seed: int, per_piece: int) -> tuple[Any, int]:
+    """The waypoint-scaling task: a seeded ``random`` g2 path of n points (2 mm blends)
+    as a joint path, and its grid of ``per_piece`` intervals per piece."""
+    pts = random_waypoints(robot, n, seed=seed, style="g2")
+    jp = waypoint_path(pts, 0.002, "g2").joint_path(robot)
+    return jp, per_piece * (len(np.unique(jp.breakpoints)) - 1)
 
 
 def _timed(fn: Any) -> tuple[Any, float]:
@@ -152,10 +165,7 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
     rows = []
     for n in counts:
         for seed in seeds:
-            pts = random_waypoints(robot, n, seed=seed, style="g2")
-            jp = waypoint_path(pts, 0.002, "g2").joint_path(robot)
-            pieces = len(np.unique(jp.breakpoints)) - 1
-            N = per_piece * pieces
+            jp, N = random_task(robot, n, seed, per_piece)
             try:
                 tr, cold = _timed(lambda jp=jp, N=N: plan_casadi_jerk(jp, robot, grid=N))
                 _, warm = _timed(lambda jp=jp, N=N: plan_casadi_jerk(jp, robot, grid=N))
@@ -208,13 +218,10 @@ def main() -> None:
     tasks = []
     for pr in presets:
         robot = DeltaRobot.preset(pr)
-        for name, cart in (("adept-path arc", adept_path(robot, style="arc")),
-                           ("adept-path g2", adept_path(robot, style="g2")),
-                           ("waypoints arc", waypoints_path(robot, style="arc")),
-                           ("waypoints g2", waypoints_path(robot, style="g2"))):
+        for name, make in TASKS.items():
             if args.quick and name.startswith("waypoints"):
                 continue
-            tasks.append(bench_task(robot, name, cart, args.repeats))
+            tasks.append(bench_task(robot, name, make(robot), args.repeats))
     robot = DeltaRobot.preset("seed")
     grids = [40, 80, 160] if args.quick else [40, 80, 160, 320, 640]
     grid_scaling = bench_grid_scaling(robot, grids, args.repeats)

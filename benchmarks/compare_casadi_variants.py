@@ -28,23 +28,15 @@ import json
 import logging
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
-import numpy as np
+from bench_casadi_jerk import RESULTS, TASKS, random_task  # same folder, run as a script
 
 from delta_opt import DeltaRobot
-from delta_opt.paths import adept_path, waypoint_path
 from delta_opt.planners.casadi_jerk import plan_casadi_jerk
 from delta_opt.planners.toppra_backend import plan_toppra
-from delta_opt.tasks import random_waypoints, waypoints_path
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
-RESULTS = Path(__file__).resolve().parent / "results" / "casadi_jerk.json"
-TASKS = {"adept-path arc": lambda r: adept_path(r, style="arc"),
-         "adept-path g2": lambda r: adept_path(r, style="g2"),
-         "waypoints arc": lambda r: waypoints_path(r, style="arc"),
-         "waypoints g2": lambda r: waypoints_path(r, style="g2")}
 
 
 def _option(text: str) -> tuple[str, Any]:
@@ -63,10 +55,8 @@ def _cases(random: str | None) -> list[tuple[str, DeltaRobot, Any, int]]:
         out = []
         for item in random.split(","):
             n, seed = (int(v) for v in item.split(":"))
-            jp = waypoint_path(random_waypoints(robot, n, seed=seed, style="g2"),
-                               0.002, "g2").joint_path(robot)
-            out.append((f"random {n}:{seed}", robot, jp,
-                        12 * (len(np.unique(jp.breakpoints)) - 1)))
+            jp, N = random_task(robot, n, seed, per_piece=12)
+            out.append((f"random {n}:{seed}", robot, jp, N))
         return out
     if not RESULTS.exists():
         raise SystemExit(f"{RESULTS} is missing: run benchmarks/bench_casadi_jerk.py first")
