@@ -7,6 +7,7 @@ the NLP builds of one do not fall into the timings of the other)::
     python benchmarks/compare_casadi_variants.py --ipopt ipopt.mumps_pivtol=1e-8
     python benchmarks/compare_casadi_variants.py --check-points 0
     python benchmarks/compare_casadi_variants.py --random 20:1,30:2     # random g2 tasks
+    python benchmarks/compare_casadi_variants.py --grid-factor 0.5      # at N/2
 
 Paths: the 8 benchmark paths (``adept-path`` and ``waypoints``, ``arc`` and ``g2``, both
 presets) at the converged grid that ``bench_casadi_jerk.py`` recorded in
@@ -49,7 +50,7 @@ def _option(text: str) -> tuple[str, Any]:
         return key, value                      # a string option, e.g. yes / adaptive
 
 
-def _cases(random: str | None) -> list[tuple[str, DeltaRobot, Any, int]]:
+def _cases(random: str | None, factor: float = 1.0) -> list[tuple[str, DeltaRobot, Any, int]]:
     if random:
         robot = DeltaRobot.preset("seed")
         out = []
@@ -64,7 +65,7 @@ def _cases(random: str | None) -> list[tuple[str, DeltaRobot, Any, int]]:
     for t in json.loads(RESULTS.read_text())["tasks"]:
         robot = DeltaRobot.preset(t["robot"])
         out.append((f"{t['robot']} {t['task']}", robot,
-                    TASKS[t["task"]](robot).joint_path(robot), int(t["grid"])))
+                    TASKS[t["task"]](robot).joint_path(robot), round(factor * t["grid"])))
     return out
 
 
@@ -75,11 +76,13 @@ def main() -> None:
     ap.add_argument("--check-points", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--random", metavar="N:SEED,...", help="random g2 tasks instead")
+    ap.add_argument("--grid-factor", type=float, default=1.0,
+                    help="benchmark paths at this multiple of the converged grid (0.5: N/2)")
     args = ap.parse_args()
     opts = dict(args.ipopt)
     kw = {"ipopt_options": opts, "check_points": args.check_points}
     total = 0.0
-    for label, robot, jp, N in _cases(args.random):
+    for label, robot, jp, N in _cases(args.random, args.grid_factor):
         plan_casadi_jerk(jp, robot, grid=N, **kw)            # builds the NLPs
         tc, tt = [], []
         for _ in range(args.repeats):
