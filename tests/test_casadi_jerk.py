@@ -400,6 +400,50 @@ def test_node_speed_bound_is_the_tightest_joint():
     assert b[1] == np.inf
 
 
+def test_duration_floor_is_half_the_time_at_the_largest_speed_cap():
+    """h ≥ ½ Δs / max over the check points of min_j V_j/|q'_j|; a check point where no
+    joint moves with s does not bound the speed."""
+    from delta_opt.planners.casadi_jerk import _duration_floor
+    jets = np.zeros((2, 27))                  # 2 intervals, m = 1: 3 check points each
+    jets[0, 0:3] = [0.5, -2.0, 1.0]           # q' at 0⁺: cap min(2/0.5, 4/2, 1/1) = 1
+    jets[0, 9:12] = [0.1, 0.1, 0.25]          # anchor: cap min(20, 40, 4) = 4
+    jets[0, 18:21] = [1.0, 1.0, 1.0]          # 1⁻: cap 1
+    jets[1, 9:12] = [0.0, 0.0, 0.0]           # no joint moves: unbounded speed there
+    lim = np.array([[2.0, 4.0, 1.0], [10.0] * 3, [100.0] * 3])
+    floor = _duration_floor(jets, lim, np.array([0.2, 0.3]), 1)
+    np.testing.assert_allclose(floor, [0.5 * 0.2 / 4.0, 0.0])
+
+
+def test_duration_floor_is_inactive_at_a_certified_optimum(arc, arc_plan, robot):
+    """The floor only keeps IPOPT from collapsing an interval: at the optimum every
+    interval takes well over it (here the arc path's 4 stops included)."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners.casadi_jerk import _duration_floor
+    nodes = np.asarray(arc_plan.info["nodes"])
+    h = np.diff(arc_plan.law.breakpoints)
+    assert len(h) == len(nodes) - 1
+    anchors = np.full((1, len(h)), 0.5)
+    floor = _duration_floor(nlp.anchor_jets(arc, nodes, anchors), robot.limits.as_array(),
+                            np.diff(nodes), 1)
+    assert np.all(floor > 0)
+    assert (h / floor).min() > 1.9            # ṡ ≤ the velocity cap: h ≥ 2 · floor
+
+
+@pytest.mark.slow
+def test_regression_presolve_does_not_collapse_an_interval(robot):
+    """The cold presolve of the seed waypoints path (g2, N = 448 → 112) shrank one
+    interval's duration to ~0 (snap 3e4 scaled), ended locally infeasible and was
+    restarted with the fallback solver (53 + 28 iterations); with the duration floor it
+    converges in one run."""
+    from delta_opt.tasks import waypoints_path
+    jp = waypoints_path(robot, style="g2").joint_path(robot)
+    tr = plan_casadi_jerk(jp, robot, grid=448)
+    ws = tr.info["warm_start"]
+    assert ws["presolve_grid"] == 112
+    assert ws["presolve_fallback"] is False
+    assert tr.verify(robot).ok
+
+
 def test_a_stalled_certify_loop_moves_on_to_the_next_grid(small, robot, monkeypatch):
     """In the doubling, a grid whose certify loop stalls (``not_certified``) only
     warm-starts the next grid and is listed as ``uncertified``; with an explicit grid

@@ -78,7 +78,10 @@ re-solve starts inside its new bounds.
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
 duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exact Hessian
 (the NLP is expanded to SX: 10x faster Hessians than the mapped MX graph), tol 1e-8,
-"monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  The NLP
+"monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  Every
+interval's duration is bounded below by half the time the velocity limit allows for it
+(:func:`_duration_floor`, inactive at a certified optimum), which keeps a cold solve from
+collapsing an interval.  The NLP
 depends only on N (path, limits and bounds are parameters), so it is built once per
 grid size and cached: ``info["build_time"]`` is 0 on a cached call.
 
@@ -132,6 +135,17 @@ _PRESOLVE_MIN = 40
 #: warm start 22-30 but 58-185 on 5 of them (18 % less time in total); on the benchmark
 #: paths (ρ 1.05-1.17) the warm start is 1.1-3x faster
 _COLD_RHO = 1.25
+#: lower bound of every interval's duration, as a fraction of Δs / ṡ_cap (ṡ_cap: the
+#: largest path speed the velocity limit allows at the interval's check points; see
+#: :func:`_duration_floor`).  Without it a cold solve could shrink one interval's
+#: duration to ~0 with a snap of 10⁴ (scaled) and end in a point of local infeasibility,
+#: then start over with the fallback solver (measured: the presolves of the seed
+#: ``waypoints`` paths at N = 448, 83 + 82 and 53 + 28 iterations).  Measured with the
+#: bound on the 8 benchmark paths at N and N/2 and 6 random 10-30-point paths: no
+#: fallback, presolve iterations 288 instead of 335 in total at N, 304 instead of 499 at
+#: N/2, planning time on the random paths 13.9 s instead of 17.3 s, every duration the
+#: same to 1e-5 s
+_H_FLOOR = 0.5
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -182,7 +196,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``status`` (IPOPT's), ``iterations`` (of the returned solve, summed over its
         certify rounds), ``solve_time`` [s] (whole call), ``grid``, ``stops`` [m],
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
-        ``presolve_grid``, ``presolve_iterations``), ``convergence`` (grids,
+        ``presolve_grid``, ``presolve_iterations``, ``presolve_fallback``: whether
+        IPOPT had to be restarted with the fallback solver), ``convergence`` (grids,
         durations [s], relative change, converged, and the ``uncertified`` grids of the
         doubling whose certify loop stalled and which only warm-started the next),
         ``certify_rounds``, ``relaxation_gap`` (the duration's excess over the
@@ -266,6 +281,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             duals = warm._duals  # type: ignore[attr-defined]
             warm_info["presolve_grid"] = coarse
             warm_info["presolve_iterations"] = warm.info.get("iterations", 0)
+            warm_info["presolve_fallback"] = any("fallback_after" in sv
+                                                 for sv in warm.info.get("solves", []))
         except SolverError:
             warm_info["presolve_grid"] = None   # keep the TOPP-RA guess
     errors = None
@@ -464,6 +481,24 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     return h, u, np.zeros_like(h), v, a
 
 
+def _duration_floor(jets: Array, limits: Array, ds: Array, m: int,
+                    fraction: float = _H_FLOOR) -> Array:
+    """Lower bound (N,) [s] of the interval durations: ``fraction`` · Δs / ṡ_cap.
+
+    ṡ_cap is the largest of min_j V_j / |q'_j| over the interval's check points (node,
+    anchors, end).  A timing that holds the velocity limit everywhere has
+    ṡ ≤ min_j V_j / |q'_j(s)| at every s, so its interval takes at least Δs over the
+    largest of that cap inside the interval; with ``fraction`` = ½ the bound stays
+    inactive unless the cap varies by 2x between the check points of one interval.  It
+    only keeps IPOPT from collapsing an interval (see ``_H_FLOOR``).
+    """
+    q1 = np.abs(jets.reshape(len(ds), m + 2, 3, 3)[:, :, 0, :]) / limits[0]
+    worst = q1.max(axis=2)                       # (N, check points): 1 / ṡ_cap there
+    with np.errstate(divide="ignore"):
+        cap = np.where(worst > 0, 1.0 / np.where(worst > 0, worst, 1.0), np.inf).max(axis=1)
+    return fraction * ds / cap
+
+
 def _start_stretch(jets: Array, h: Array, u: Array, w: Array, v: Array, a: Array,
                    anchors: Array, limits: Array, m: int, phi: Array | None = None,
                    factors: Array | None = None) -> float:
@@ -549,7 +584,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     build_time = time.perf_counter() - tb if built else 0.0
 
     inf = np.inf
-    lbx = lay.join(np.full(N, 1e-6), np.full(N, -inf), np.full(N, -inf), np.zeros(N + 1),
+    hmin = np.maximum(_duration_floor(jets, limits, ds, m) / sc[0], 1e-6)
+    lbx = lay.join(hmin, np.full(N, -inf), np.full(N, -inf), np.zeros(N + 1),
                    np.full(N + 1, -inf), np.zeros((m, N)))
     ubx = lay.join(np.full(N, inf), np.full(N, inf), np.full(N, inf), np.full(N + 1, inf),
                    np.full(N + 1, inf), np.ones((m, N)))
@@ -618,7 +654,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         traj._duals = (nodes, np.asarray(sol["lam_x"]).ravel(),  # type: ignore[attr-defined]
                        np.asarray(sol["lam_g"]).ravel())
         if not certify:
-            traj.info["iterations"] = iterations
+            traj.info.update({"iterations": iterations, "solves": solves})
             return traj
         if rnd == 1:
             # the limits at the check points only (factors 1 − _MARGIN): a relaxation
