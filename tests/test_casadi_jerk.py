@@ -408,7 +408,8 @@ def test_duration_floor_is_half_the_time_at_the_largest_speed_cap():
     jets[0, 0:3] = [0.5, -2.0, 1.0]           # q' at 0⁺: cap min(2/0.5, 4/2, 1/1) = 1
     jets[0, 9:12] = [0.1, 0.1, 0.25]          # anchor: cap min(20, 40, 4) = 4
     jets[0, 18:21] = [1.0, 1.0, 1.0]          # 1⁻: cap 1
-    jets[1, 9:12] = [0.0, 0.0, 0.0]           # no joint moves: unbounded speed there
+    jets[1, 0:3] = jets[1, 18:21] = [1.0, 1.0, 1.0]
+    jets[1, 9:12] = [0.0, 0.0, 0.0]           # no joint moves at the anchor: no floor
     lim = np.array([[2.0, 4.0, 1.0], [10.0] * 3, [100.0] * 3])
     floor = _duration_floor(jets, lim, np.array([0.2, 0.3]), 1)
     np.testing.assert_allclose(floor, [0.5 * 0.2 / 4.0, 0.0])

@@ -81,9 +81,9 @@ duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exa
 "monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  Every
 interval's duration is bounded below by half the time the velocity limit allows for it
 (:func:`_duration_floor`, inactive at a certified optimum), which keeps a cold solve from
-collapsing an interval.  The NLP
-depends only on N (path, limits and bounds are parameters), so it is built once per
-grid size and cached: ``info["build_time"]`` is 0 on a cached call.
+collapsing an interval.  The NLP depends only on N (path, limits and bounds are
+parameters), so it is built once per grid size and cached: ``info["build_time"]`` is 0
+on a cached call.
 
 References
 ----------
@@ -489,8 +489,10 @@ def _duration_floor(jets: Array, limits: Array, ds: Array, m: int,
     anchors, end).  A timing that holds the velocity limit everywhere has
     ṡ ≤ min_j V_j / |q'_j(s)| at every s, so its interval takes at least Δs over the
     largest of that cap inside the interval; with ``fraction`` = ½ the bound stays
-    inactive unless the cap varies by 2x between the check points of one interval.  It
-    only keeps IPOPT from collapsing an interval (see ``_H_FLOOR``).
+    inactive unless the cap somewhere inside an interval exceeds twice its largest value
+    at the check points.  It only keeps IPOPT from collapsing an interval (see
+    ``_H_FLOOR``).  A check point where no joint moves with s (q' = 0) leaves the speed
+    unbounded: no floor for that interval.
     """
     q1 = np.abs(jets.reshape(len(ds), m + 2, 3, 3)[:, :, 0, :]) / limits[0]
     worst = q1.max(axis=2)                       # (N, check points): 1 / ṡ_cap there
