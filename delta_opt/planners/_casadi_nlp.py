@@ -175,13 +175,18 @@ class Layout:
         hi.append(np.full((m, N), np.inf))
         return np.vstack(lo).ravel(order="F"), np.vstack(hi).ravel(order="F")
 
+    def speed_caps(self, jets: Array, limits: Array) -> Array:
+        """Largest ṡ the velocity limit allows at every check point, (N, m + 2) [m/s]:
+        min_j V_j / |q'_j| (∞ where no joint moves with s)."""
+        c = (np.abs(jets.reshape(self.N, self.m + 2, 3, 3)[:, :, 0, :]) / limits[0]).max(axis=2)
+        with np.errstate(divide="ignore"):
+            return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)
+
     def node_speed_bounds(self, jets: Array, limits: Array, cv: Array) -> Array:
         """Largest ṡ at the start node of every interval, (N,) [m/s]: with ṡ ≥ 0 the
         rows |q'_j ṡ| ≤ cv·V_j of the three joints are one bound,
         ṡ ≤ cv / max_j(|q'_j| / V_j), with q' from the right."""
-        c = (np.abs(jets[:, 0:3]) / limits[0]).max(axis=1)
-        with np.errstate(divide="ignore"):
-            return np.where(c > 0, cv / np.where(c > 0, c, 1.0), np.inf)
+        return cv * self.speed_caps(jets, limits)[:, 0]
 
     def params(self, ds: Array, anchors: Array, jets: Array, scales: Array,
                limits: Array) -> Array:

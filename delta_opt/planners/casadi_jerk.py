@@ -494,10 +494,7 @@ def _duration_floor(jets: Array, limits: Array, ds: Array, m: int,
     ``_H_FLOOR``).  A check point where no joint moves with s (q' = 0) leaves the speed
     unbounded: no floor for that interval.
     """
-    q1 = np.abs(jets.reshape(len(ds), m + 2, 3, 3)[:, :, 0, :]) / limits[0]
-    worst = q1.max(axis=2)                       # (N, check points): 1 / ṡ_cap there
-    with np.errstate(divide="ignore"):
-        cap = np.where(worst > 0, 1.0 / np.where(worst > 0, worst, 1.0), np.inf).max(axis=1)
+    cap = nlp.Layout(len(ds), m).speed_caps(jets, limits).max(axis=1)
     return fraction * ds / cap
 
 
