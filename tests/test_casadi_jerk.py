@@ -403,6 +403,7 @@ def test_node_speed_bound_is_the_tightest_joint():
 def test_duration_floor_is_half_the_time_at_the_largest_speed_cap():
     """h ≥ ½ Δs / max over the check points of min_j V_j/|q'_j|; a check point where no
     joint moves with s does not bound the speed."""
+    from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners.casadi_jerk import _duration_floor
     jets = np.zeros((2, 27))                  # 2 intervals, m = 1: 3 check points each
     jets[0, 0:3] = [0.5, -2.0, 1.0]           # q' at 0⁺: cap min(2/0.5, 4/2, 1/1) = 1
@@ -411,7 +412,7 @@ def test_duration_floor_is_half_the_time_at_the_largest_speed_cap():
     jets[1, 0:3] = jets[1, 18:21] = [1.0, 1.0, 1.0]
     jets[1, 9:12] = [0.0, 0.0, 0.0]           # no joint moves at the anchor: no floor
     lim = np.array([[2.0, 4.0, 1.0], [10.0] * 3, [100.0] * 3])
-    floor = _duration_floor(jets, lim, np.array([0.2, 0.3]), 1)
+    floor = _duration_floor(nlp.Layout(2, 1), jets, lim, np.array([0.2, 0.3]))
     np.testing.assert_allclose(floor, [0.5 * 0.2 / 4.0, 0.0])
 
 
@@ -424,8 +425,8 @@ def test_duration_floor_is_inactive_at_a_certified_optimum(arc, arc_plan, robot)
     h = np.diff(arc_plan.law.breakpoints)
     assert len(h) == len(nodes) - 1
     anchors = np.full((1, len(h)), 0.5)
-    floor = _duration_floor(nlp.anchor_jets(arc, nodes, anchors), robot.limits.as_array(),
-                            np.diff(nodes), 1)
+    floor = _duration_floor(nlp.Layout(len(h), 1), nlp.anchor_jets(arc, nodes, anchors),
+                            robot.limits.as_array(), np.diff(nodes))
     assert np.all(floor > 0)
     assert (h / floor).min() > 1.9            # ṡ ≤ the velocity cap: h ≥ 2 · floor
 

@@ -481,7 +481,7 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     return h, u, np.zeros_like(h), v, a
 
 
-def _duration_floor(jets: Array, limits: Array, ds: Array, m: int,
+def _duration_floor(lay: nlp.Layout, jets: Array, limits: Array, ds: Array,
                     fraction: float = _H_FLOOR) -> Array:
     """Lower bound (N,) [s] of the interval durations: ``fraction`` · Δs / ṡ_cap.
 
@@ -494,7 +494,7 @@ def _duration_floor(jets: Array, limits: Array, ds: Array, m: int,
     ``_H_FLOOR``).  A check point where no joint moves with s (q' = 0) leaves the speed
     unbounded: no floor for that interval.
     """
-    cap = nlp.Layout(len(ds), m).speed_caps(jets, limits).max(axis=1)
+    cap = lay.speed_caps(jets, limits).max(axis=1)
     return fraction * ds / cap
 
 
@@ -583,7 +583,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     build_time = time.perf_counter() - tb if built else 0.0
 
     inf = np.inf
-    hmin = np.maximum(_duration_floor(jets, limits, ds, m) / sc[0], 1e-6)
+    hmin = np.maximum(_duration_floor(lay, jets, limits, ds) / sc[0], 1e-6)
     lbx = lay.join(hmin, np.full(N, -inf), np.full(N, -inf), np.zeros(N + 1),
                    np.full(N + 1, -inf), np.zeros((m, N)))
     ubx = lay.join(np.full(N, inf), np.full(N, inf), np.full(N, inf), np.full(N + 1, inf),
