@@ -451,6 +451,19 @@ def test_joint_waypoint_path():
     np.testing.assert_allclose(sharp(sharp.waypoints), q, atol=1e-13)
 
 
+def test_g2_blend_of_a_symmetric_joint_corner():
+    """A g2 corner in joint space where one joint's Bézier polynomial loses its top
+    coefficients exactly (joint 1 of the symmetric poses below, equal at both ends):
+    the blend's |p_u|² once came out shorter for that joint and raised a broadcasting
+    ValueError."""
+    q = SEED.ik(np.array([[-0.1, 0.0, -0.42], [0.0, 0.05, -0.40], [0.1, 0.0, -0.42]]))
+    assert q[0, 0] == pytest.approx(q[2, 0], abs=1e-15)
+    jp = JointWaypointPath(SEED, q, tolerance=0.01, style="g2")
+    s = _interior(jp.curve, 81, margin=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(jp(s, 1), axis=1), 1.0, atol=1e-9)
+    _fd_check(jp, s, 1e-6)
+
+
 def test_joint_waypoint_path_bad_input():
     with pytest.raises(WorkspaceError, match=r"`q_points`\[1\] joint 3 = 2 rad is outside"):
         JointWaypointPath(SEED, [[0, 0, 0], [0.1, 0.2, 2.0]], rho=0.0)

@@ -311,8 +311,10 @@ class QuinticBezierBlend(CartesianPath):
             prev = self._a[-1]
             self._a.append(prev[1:] * np.arange(1, len(prev))[:, None])
         pu = self._a[1]
-        self._speed2 = sum(np.polynomial.polynomial.polymul(pu[:, d], pu[:, d])
-                           for d in range(3))
+        # |p_u|² in the power basis; np.convolve keeps all 9 coefficients (polymul trims
+        # trailing zeros, and a coordinate whose top coefficients cancel exactly, e.g.
+        # a joint of a symmetric joint-space corner, then had a shorter array)
+        self._speed2 = sum(np.convolve(pu[:, d], pu[:, d]) for d in range(3))
         n = int(table_intervals)
         self._uk = np.linspace(0.0, 1.0, n + 1)
         # regularity: speed on a fine grid
