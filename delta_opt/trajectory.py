@@ -191,6 +191,11 @@ class Trajectory(ABC):
         one evaluation gives all orders, e.g. path trajectories)."""
         return np.stack([np.asarray(self._eval(t, k), dtype=float) for k in range(4)])
 
+    def _eval_upto(self, t: Array, orders: int) -> Array:
+        """q and its first ``orders`` (1 … 3) time derivatives at ``t``, shape
+        (orders + 1, N, 3) (overridden where the higher orders cost extra work)."""
+        return self._eval_all(t)[:orders + 1]
+
     def dense_times(self, rate: float = 20_000.0) -> Array:
         """The verification grid: uniform at ``rate`` [Hz] plus both sides of every
         breakpoint."""
@@ -209,18 +214,20 @@ class Trajectory(ABC):
         bp = self.breakpoints
         return np.linspace(0.0, T, n), bp[(bp > eps) & (bp < T - eps)], eps
 
-    def _dense_jet(self, rate: float) -> tuple[Array, Array, int, int]:
-        """Times and q … q⃛ of the verification, in one evaluation.
+    def _dense_jet(self, rate: float, orders: int = 3) -> tuple[Array, Array, int, int]:
+        """Times and q … q⃛ (or up to derivative ``orders``) of the verification, in
+        one evaluation.
 
         Returns ``(t, E, n, m)``: ``t`` is the uniform grid (``n`` points, 0 and T
         first and last), then the ``m`` interior breakpoints, then ε before and ε
-        after each of them; ``E`` has shape (4, len(t), 3).
+        after each of them; ``E`` has shape (orders + 1, len(t), 3).
         """
         tu, inner, eps = self._dense_parts(rate)
         T = self._duration
         t = np.concatenate([tu, inner, np.clip(inner - eps, 0.0, T),
                             np.clip(inner + eps, 0.0, T)])
-        return t, self._eval_all(t), len(tu), len(inner)
+        E = self._eval_all(t) if orders >= 3 else self._eval_upto(t, orders)
+        return t, E, len(tu), len(inner)
 
     @staticmethod
     def _jumps(E: Array, t: Array, n: int, m: int,
@@ -280,10 +287,15 @@ class Trajectory(ABC):
         return self._verify(limits, rate, joint_range)[0]
 
     def _verify(self, limits: "DeltaRobot | Limits", rate: float,
-                joint_range: tuple[float, float] | None
+                joint_range: tuple[float, float] | None, orders: int = 3
                 ) -> tuple[VerifyReport, Array, Array, int, int, dict[tuple[int, int], tuple[float, float]], Array]:
         """:meth:`verify` and its samples ``(report, t, E, n, m, jumps, L)`` for
-        subclasses that report more from the same evaluation."""
+        subclasses that report more from the same evaluation.
+
+        ``orders`` < 3 evaluates q … its ``orders``-th derivative only; a quantity of a
+        higher order is then known only where a jump of the one below makes it unbounded
+        (ratio ``inf``) and is NaN (not evaluated) elsewhere: for a subclass that knows
+        those jumps are there and falls back to ``orders`` = 3 where they are not."""
         from .robot import DeltaRobot, Limits
         if isinstance(limits, DeltaRobot):
             jr = joint_range or limits.joint_range
@@ -292,7 +304,7 @@ class Trajectory(ABC):
             jr, lim = joint_range, limits
         else:
             raise ValidationError("`limits` must be a DeltaRobot or a Limits")
-        t, E, n, m = self._dense_jet(rate)
+        t, E, n, m = self._dense_jet(rate, orders)
         L = lim.as_array()
         ratios: dict[str, list[float]] = {}
         violations = []
@@ -300,10 +312,13 @@ class Trajectory(ABC):
             raise ValidationError("trajectory has a non-finite position")
         jumps = self._jumps(E, t, n, m, L)
         for k, name in enumerate(QUANTITIES, start=1):
-            val = np.abs(E[k])
-            if not np.all(np.isfinite(val)):
-                raise ValidationError(f"trajectory has a non-finite {name}")
-            r = val.max(axis=0) / L[k - 1]
+            if k < len(E):
+                val = np.abs(E[k])
+                if not np.all(np.isfinite(val)):
+                    raise ValidationError(f"trajectory has a non-finite {name}")
+                r = val.max(axis=0) / L[k - 1]
+            else:                           # not evaluated (``orders``): see above
+                r = np.full(3, math.nan)
             for j in range(3):
                 if (k, j) in jumps:
                     # a jump of the lower derivative: this one is a Dirac, unbounded

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from delta_opt import DeltaRobot, SingularityError, ValidationError, WorkspaceError
-from delta_opt.paths import Line, PathTrajectory, adept_path
+from delta_opt.paths import JointWaypointPath, Line, PathTrajectory, adept_path
 from delta_opt.paths.base import PATH_SINGULARITY_TOL
 from delta_opt.profiles import ScaledLaw, poly4567
+from delta_opt.tasks import waypoints_task
 
 SEED = DeltaRobot.preset("seed")
 
@@ -57,6 +58,27 @@ def test_joint_path_derivatives_match_finite_differences():
         fd = (jp(s + h, k - 1) - jp(s - h, k - 1)) / (2 * h)
         ex = jp(s, k)
         assert np.max(np.abs(fd - ex)) < 1e-5 * max(1.0, np.max(np.abs(ex)))
+
+
+@pytest.mark.parametrize("kind", ["cartesian", "joint-waypoints"])
+def test_derivatives_up_to_a_lower_order_are_the_leading_rows(kind):
+    """``derivatives(s, order)`` gives rows 0 … order of the full jet, bit for bit
+    (the IK jet of a Cartesian path skips the higher orders), and names a bad order."""
+    if kind == "cartesian":
+        jp = adept_path(SEED, style="g2").joint_path(SEED)
+    else:
+        jp = JointWaypointPath(SEED, SEED.ik(waypoints_task(SEED)), tolerance=0.01,
+                               style="g2")
+    s = np.linspace(0.0, jp.length, 301)
+    full = jp.derivatives(s)
+    assert full.shape == (4, 301, 3)
+    for order in (1, 2, 3):
+        part = jp.derivatives(s, order)
+        assert part.shape == (order + 1, 301, 3)
+        np.testing.assert_array_equal(part, full[:order + 1])
+    for bad in (0, 4, 2.5, True):
+        with pytest.raises(ValidationError, match="`order`"):
+            jp.derivatives(s, bad)
 
 
 def test_path_trajectory_chain_rule_and_endpoints():

@@ -19,8 +19,9 @@ from delta_opt.planners.toppra_backend import (
     solve_toppra_grid,
     time_law_from_grid,
 )
+from delta_opt.paths.base import PathTrajectory, PiecewiseTimeLaw
 from delta_opt.robot import DeltaRobot
-from delta_opt.tasks import random_waypoints
+from delta_opt.tasks import random_waypoints, waypoints_path
 from delta_opt.trajectory import VERIFY_RTOL
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
@@ -72,7 +73,7 @@ def test_result_contract_and_grid_info():
     assert info["jerk_bounded"] is False and info["acceleration_jump"] > 0
     rep = traj.verify(SEED)
     assert rep.worst["jerk"] == np.inf and not rep.ok
-    assert np.isfinite(info["jerk_within_pieces"])
+    assert np.isfinite(traj.jerk_within_pieces(SEED))
     # shape contract and endpoints
     q = traj(np.linspace(0, traj.duration, 7))
     assert q.shape == (7, 3) and traj(0.0).shape == (3,)
@@ -107,6 +108,43 @@ def test_zero_end_acceleration_verified():
     assert traj.info["verified_va"]
     free = plan_toppra(jp, SEED, grid=120)
     assert traj.duration > free.duration and np.abs(free(0.0, 2)).max() > 1.0
+
+
+@pytest.mark.parametrize("robot", [SEED, IRB], ids=["seed", "irb360"])
+def test_verify_without_jerk_jets_is_the_full_verification(robot):
+    """ToppraTrajectory.verify evaluates q, q̇, q̈ only (its jerk is a Dirac at every
+    switch of s̈): the same ratios, margin and samples as the four-order check of
+    PathTrajectory.verify, and the jerk unbounded on every joint in both."""
+    jp = waypoints_path(robot).joint_path(robot)
+    traj = plan_toppra(jp, robot, grid=100)
+    lean, full = traj.verify(robot), PathTrajectory.verify(traj, robot)
+    for q in ("velocity", "acceleration"):
+        assert lean.ratios[q] == full.ratios[q]
+    assert lean.joint_margin == full.joint_margin and lean.samples == full.samples
+    assert lean.ratios["jerk"] == [np.inf] * 3 and full.worst["jerk"] == np.inf
+    assert [v for v in lean.violations if "jerk" not in v] == \
+        [v for v in full.violations if "jerk" not in v]
+    assert sum("jerk of joint" in v for v in lean.violations) == 3
+    # the jerk between the switches, on request: finite, and the full check's value
+    within = traj.jerk_within_pieces(robot)
+    E = traj._dense_jet(20_000.0)[1]
+    assert np.isfinite(within)
+    assert within == float((np.abs(E[3]).max(axis=0) / robot.limits.as_array()[2]).max())
+
+
+def test_verify_evaluates_the_jerk_where_the_acceleration_does_not_jump():
+    """A smooth law on the grid of one interval (s̈ = 0 at both ends, no switch): no
+    joint's q̈ jumps, so verify falls back to the four orders and reports the finite
+    jerk, as PathTrajectory.verify does."""
+    jp = LINE.joint_path(SEED)
+    T, L = 1.5, jp.length
+    law = PiecewiseTimeLaw(np.array([0.0, T]),
+                           np.array([[6 * L / T**5], [-15 * L / T**4], [10 * L / T**3],
+                                     [0.0], [0.0], [0.0]]))
+    traj = ToppraTrajectory(jp, law, [0.0, L])
+    rep, full = traj.verify(SEED), PathTrajectory.verify(traj, SEED)
+    assert rep.ok and np.isfinite(rep.worst["jerk"]) and rep.worst["jerk"] > 0
+    assert rep.ratios == full.ratios
 
 
 @pytest.mark.parametrize("robot", [SEED, IRB], ids=["seed", "irb360"])

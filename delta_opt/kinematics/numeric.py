@@ -301,14 +301,15 @@ def ik_jet(g: Geometry, P: Array) -> Array:
 
     Parameters
     ----------
-    P : ndarray, shape (4, ..., 3)
-        p(s), p'(s), p''(s), p'''(s): a Cartesian curve and its derivatives with
-        respect to any parameter s [m, m/s, …].
+    P : ndarray, shape (K + 1, ..., 3), K = 1, 2 or 3
+        p(s), p'(s) … the K-th derivative: a Cartesian curve and its first K
+        derivatives with respect to any parameter s [m, m/s, …] (usually K = 3).
 
     Returns
     -------
-    Q : ndarray, shape (4, ..., 3)
-        q, dq/ds, d²q/ds², d³q/ds³ [rad, rad/s, …].
+    Q : ndarray, shape (K + 1, ..., 3)
+        q, dq/ds … dᴷq/dsᴷ [rad, rad/s, …]; a smaller K gives the same values for the
+        orders it has and skips the work of the higher ones.
 
     Notes
     -----
@@ -320,17 +321,17 @@ def ik_jet(g: Geometry, P: Array) -> Array:
     singularity.
     """
     P = np.asarray(P, dtype=float)
-    if P.shape[0] != 4 or P.shape[-1] != 3:
-        raise ValueError(f"`P` must have shape (4, ..., 3), got {P.shape}")
+    if P.ndim < 2 or P.shape[0] not in (2, 3, 4) or P.shape[-1] != 3:
+        raise ValueError(f"`P` must have shape (K + 1, ..., 3), K = 1, 2 or 3, got {P.shape}")
     lead = P.shape[1:-1]
-    Pf = P.reshape(4, -1, 3)
+    Pf = P.reshape(P.shape[0], -1, 3)
     M = Pf.shape[1]
     if M > JET_CHUNK:
         out = np.concatenate([_ik_jet_flat(g, Pf[:, i:i + JET_CHUNK])
                               for i in range(0, M, JET_CHUNK)], axis=1)
     else:
         out = _ik_jet_flat(g, Pf)
-    return out.reshape((4,) + lead + (3,))
+    return out.reshape((P.shape[0],) + lead + (3,))
 
 
 #: points per block of ``ik_jet``: its ~60 temporaries of (3, block) stay small enough
@@ -339,17 +340,17 @@ JET_CHUNK = 1536
 
 
 def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
-    """``ik_jet`` of a block Pf (4, M, 3) → (4, M, 3)."""
+    """``ik_jet`` of a block Pf (K + 1, M, 3) → (K + 1, M, 3)."""
+    K = Pf.shape[0] - 1
     L2 = 2.0 * g.L
-    # arm-local x_i = p·u_i + r − R and its s-derivatives, laid out (4, 3 arms, M) so that
-    # per-point factors broadcast along the last axis (contiguous, fast); y_i = p·v_i
+    # arm-local x_i = p·u_i + r − R and its s-derivatives, laid out (K + 1, 3 arms, M) so
+    # that per-point factors broadcast along the last axis (contiguous, fast); y_i = p·v_i
     # enters only through x_i² + y_i² = |p_xy|² + 2 (r − R) p·u_i + (r − R)²
     X = g.u @ Pf.transpose(0, 2, 1)
-    x0, x1, x2, x3 = X
     d = g.r - g.R
-    x0 += d
-    z0, z1, z2, z3 = Pf[..., 2]
-    p0, p1, p2, p3 = Pf
+    X[0] += d
+    Z = Pf[..., 2]
+    x0, x1, z0, z1, p0, p1 = X[0], X[1], Z[0], Z[1], Pf[0], Pf[1]
 
     def dot(a: Array, b: Array) -> Array:
         return np.einsum("mk,mk->m", a, b)
@@ -357,8 +358,6 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
     # F = a cosθ + b sinθ − c, a = −2Lx, b = 2Lz, c = −(x² + y² + z² + L² − l²):
     # the derivatives of c, by Leibniz' rule on |p|² and x
     c1 = -2.0 * (dot(p0, p1) + d * x1)
-    c2 = -2.0 * (dot(p1, p1) + dot(p0, p2) + d * x2)
-    c3 = -2.0 * (3.0 * dot(p1, p2) + dot(p0, p3) + d * x3)
     # θ itself: the kinked-out root (E1, see ``ik_mask``)
     theta0 = np.ascontiguousarray(_ik_core(g, Pf[0]).T)
     if np.isnan(theta0).any():
@@ -368,19 +367,28 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
     # d/ds H_n = H_{n+1} + θ′ K_n, d/ds K_n = K_{n+1} − θ′ H_n, and K_0 = ∂F/∂θ
     H0 = z0 * LS - x0 * LC
     H1 = z1 * LS - x1 * LC
-    H2 = z2 * LS - x2 * LC
-    H3 = z3 * LS - x3 * LC
     D = z0 * LC + x0 * LS
-    K1 = z1 * LC + x1 * LS
-    K2 = z2 * LC + x2 * LS
     bad = np.abs(D) < SINGULAR_TOL * 2.0 * g.L * g.l
     if np.any(bad):
         _raise_singular(bad.T, theta0.T, "serial (type-1)")
     # F′ = F″ = F‴ = 0, each linear in the highest θ derivative with the factor D
     iD = -1.0 / D
     t1 = (H1 - c1) * iD
-    t1sq = t1 * t1
-    t2 = (H2 - c2 + 2.0 * t1 * K1 - t1sq * H0) * iD
-    t3 = (H3 - c3 + 3.0 * (t1 * K2 + t2 * K1 - t1sq * H1 - t1 * t2 * H0)
-          - t1sq * t1 * D) * iD
-    return np.stack([theta0, t1, t2, t3]).transpose(0, 2, 1)
+    out = [theta0, t1]
+    if K >= 2:
+        x2, z2, p2 = X[2], Z[2], Pf[2]
+        c2 = -2.0 * (dot(p1, p1) + dot(p0, p2) + d * x2)
+        H2 = z2 * LS - x2 * LC
+        K1 = z1 * LC + x1 * LS
+        t1sq = t1 * t1
+        t2 = (H2 - c2 + 2.0 * t1 * K1 - t1sq * H0) * iD
+        out.append(t2)
+    if K >= 3:
+        x3, z3, p3 = X[3], Z[3], Pf[3]
+        c3 = -2.0 * (3.0 * dot(p1, p2) + dot(p0, p3) + d * x3)
+        H3 = z3 * LS - x3 * LC
+        K2 = z2 * LC + x2 * LS
+        t3 = (H3 - c3 + 3.0 * (t1 * K2 + t2 * K1 - t1sq * H1 - t1 * t2 * H0)
+              - t1sq * t1 * D) * iD
+        out.append(t3)
+    return np.stack(out).transpose(0, 2, 1)

@@ -40,6 +40,13 @@ def _param(s: ArrayLike, length: float, what: str = "s") -> tuple[Array, bool]:
     return V.parameter(s, length, what)
 
 
+def _jet_order(order: int) -> int:
+    """The highest order of a ``derivatives`` call, checked (1, 2 or 3)."""
+    if isinstance(order, bool) or order not in (1, 2, 3):
+        raise ValidationError(f"`order` = {order!r} must be 1, 2 or 3")
+    return int(order)
+
+
 class _Curve(ABC):
     """Shared contract of ``CartesianPath`` and ``JointPath``: f(s, order)."""
 
@@ -64,10 +71,13 @@ class _Curve(ABC):
         out = self._eval(sa, order)
         return out[0] if scalar else out
 
-    def derivatives(self, s: ArrayLike) -> Array:
-        """All four derivatives at once, shape (4, N, 3)."""
+    def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
+        """The derivatives 0 … ``order`` (1, 2 or 3) at once, shape (order + 1, N, 3).
+
+        All four by default; a lower ``order`` is cheaper where the curve can skip the
+        higher ones (IK jets of a Cartesian path), else the same values sliced."""
         sa, _ = _param(s, self.length)
-        return self._derivatives(sa)
+        return self._derivatives(sa)[:_jet_order(order) + 1]
 
     def _derivatives(self, sa: Array) -> Array:
         """``derivatives`` of a validated 1-D ``sa`` (overridden where cheaper)."""
@@ -206,9 +216,9 @@ class CartesianJointPath(JointPath):
     def breakpoints(self) -> Array:
         return self.cartesian.breakpoints  # type: ignore[union-attr]
 
-    def derivatives(self, s: ArrayLike) -> Array:
+    def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
         from ..kinematics.numeric import ik_jet
-        P = self.cartesian.derivatives(s)  # type: ignore[union-attr]
+        P = self.cartesian.derivatives(s, order)  # type: ignore[union-attr]
         return ik_jet(self.robot.geometry, P)
 
     def _eval(self, s: Array, order: int) -> Array:
@@ -327,7 +337,7 @@ class PathTrajectory(Trajectory):
         return cache[1], cache[2], cache[3]
 
     @staticmethod
-    def _compose(Q: Array, L: Array, order: int) -> Array:
+    def _compose(Q: Array, L: Any, order: int) -> Array:
         sd, sdd, sddd = L
         if order == 0:
             return Q[0]
@@ -346,6 +356,26 @@ class PathTrajectory(Trajectory):
     def _eval_all(self, t: Array) -> Array:
         Q, L = self._jet(t)
         return np.stack([self._compose(Q, L, k) for k in range(4)])
+
+    def _eval_upto(self, t: Array, orders: int) -> Array:
+        """q … its ``orders``-th time derivative, with the path's jets only up to that
+        order (cheaper IK for orders < 3) and without the jet cache."""
+        if orders >= 3:
+            return self._eval_all(t)
+        s = self._s(t)
+        Q = self.path.derivatives(s, orders)
+        sd = self.law._eval(t, 1)[:, None]
+        sdd = self.law._eval(t, 2)[:, None] if orders >= 2 else None
+        E = np.empty(Q.shape)
+        E[0] = self._position(Q, t, s)
+        for k in range(1, orders + 1):
+            E[k] = self._compose(Q, (sd, sdd, None), k)
+        return E
+
+    def _position(self, Q: Array, t: Array, s: Array) -> Array:
+        """q(t) from the jets Q taken at ``s`` = ``self._s(t)`` (Q[0]; overridden where
+        ``_s`` moves s off the law's, e.g. one-sided at grid points)."""
+        return Q[0]
 
     def cartesian_deviation(self, rate: float = 2000.0) -> float:
         """Largest distance [m] between FK of the trajectory and the Cartesian path

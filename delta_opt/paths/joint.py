@@ -129,9 +129,9 @@ class JointWaypointPath(JointPath):
     def _eval(self, s: Array, order: int) -> Array:
         return self.curve._eval(s, order)
 
-    def derivatives(self, s: ArrayLike) -> Array:
+    def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
         sa, _ = _param(s, self.length)
-        return self.curve.derivatives(sa)
+        return self.curve.derivatives(sa, order)
 
     def __repr__(self) -> str:
         return (f"JointWaypointPath({len(self.curve.points)} points, style={self.curve.style!r}, "

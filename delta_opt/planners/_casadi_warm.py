@@ -50,9 +50,9 @@ class SubPath(JointPath):
         inner = bp[(bp > self.s0) & (bp < self.s1)] - self.s0
         return np.concatenate([[0.0], inner, [self.length]])
 
-    def derivatives(self, s: Any) -> Array:
+    def derivatives(self, s: Any, order: int = 3) -> Array:
         sa = np.clip(np.atleast_1d(np.asarray(s, dtype=float)) + self.s0, self.s0, self.s1)
-        return np.asarray(self.parent.derivatives(sa))
+        return np.asarray(self.parent.derivatives(sa, order))
 
     def _eval(self, s: Array, order: int) -> Array:
         return self.derivatives(s)[order]
@@ -171,7 +171,7 @@ def _smooth_phase(s: Array, sd: Array, s0: float, jerk_scale: float,
 
 
 def _jerk_scale(path: JointPath, limits: Array, s: Array) -> float:
-    q1 = np.abs(np.asarray(path.derivatives(s))[1])
+    q1 = np.abs(np.asarray(path.derivatives(s, 1))[1])
     with np.errstate(divide="ignore"):
         return float(np.min(limits[2][None, :] / np.maximum(q1, 1e-300)))
 
@@ -212,6 +212,6 @@ def slow_to_limits(path: JointPath, limits: Array, prof: Profile) -> Profile:
     and the λ that fixes that gives a 4x too slow guess with no fewer IPOPT iterations
     (measured: 36-46 either way).
     """
-    Q1 = np.asarray(path.derivatives(np.clip(prof.s, 0.0, path.length)))[1]
+    Q1 = np.asarray(path.derivatives(np.clip(prof.s, 0.0, path.length), 1))[1]
     lam = max(1.0, float((np.abs(Q1 * prof.v[:, None]) / limits[0]).max()))
     return Profile(prof.t * lam, prof.s, prof.v / lam, prof.a / lam**2)

@@ -195,7 +195,7 @@ def _interval_constraint(path: JointPath, gridpoints: Array, vmax: Array, amax: 
     th[0], th[-1] = _ONE_SIDED, 1.0 - _ONE_SIDED
     s = gridpoints[:-1, None] + th[None, :] * delta[:, None]            # (N, P)
     s = np.clip(np.concatenate([s.ravel(), [gridpoints[-1]]]), 0.0, path.length)
-    Q = path.derivatives(s)
+    Q = path.derivatives(s, 2)                 # q', q'' only: the jets to 2nd order
     q1 = Q[1][:-1].reshape(N, P, 3)
     q2 = Q[2][:-1].reshape(N, P, 3)
     q1N, q2N = Q[1][-1], Q[2][-1]
@@ -429,11 +429,14 @@ class ToppraTrajectory(PathTrajectory):
       same side as the law's piece (s clipped into the piece's interval, one-sided),
       so a curvature jump of the path at a grid point is never paired with the
       neighbouring interval's s̈ through round-off of s(t).
-    * ``verify`` is the standard dense-grid check; a jump of q̈ at a grid switch is an
-      unbounded jerk, reported as a jerk ratio of ``inf`` with a violation.  The
-      jerk between the switches is kept in ``jerk_within_pieces`` (reference only).
-    * ``verify`` evaluates q … q⃛ in one pass (``_eval_all``); the position is carried
-      back from the one-sided s to the exact s to first order.
+    * ``verify`` is the standard dense-grid check of velocity, acceleration and the
+      joint range; a jump of q̈ at a grid switch is an unbounded jerk, reported as a
+      jerk ratio of ``inf`` with a violation.  Since the jerk is unbounded anyway,
+      ``verify`` evaluates q, q̇, q̈ only (the IK jets to second order: about 20 %
+      less time on the 20 kHz grid); only if some joint's q̈ never jumps is q⃛
+      evaluated too, for that joint's finite jerk ratio.  The jerk between the
+      switches is :meth:`jerk_within_pieces` (reference only, computed on request).
+    * The position is carried back from the one-sided s to the exact s to first order.
     """
 
     def __init__(self, path: JointPath, law: PiecewiseTimeLaw, grid: ArrayLike,
@@ -449,7 +452,6 @@ class ToppraTrajectory(PathTrajectory):
         on_grid = all(np.min(np.abs(self.grid - b)) <= 1e-12 * max(1.0, path.length)
                       for b in bp)
         self._bp = law.breakpoints if on_grid else super().breakpoints
-        self.jerk_within_pieces: float = math.nan
         #: largest jump of q̈ at a breakpoint [rad/s²], set by ``verify``
         self.acceleration_jump: float = math.nan
 
@@ -469,19 +471,39 @@ class ToppraTrajectory(PathTrajectory):
             return self.path(np.clip(self.law(t), 0.0, self.path.length), 0)
         return super()._eval(t, order)
 
-    def _eval_all(self, t: Array) -> Array:
-        E = super()._eval_all(t)
+    def _position(self, Q: Array, t: Array, s_in: Array) -> Array:
         # the jets are taken at s moved by ≤ 1e-9 of an interval into the law's piece;
         # the position is carried back to the exact s to first order (error ~1e-18 Δ²)
-        Q, _, s_in = self._jet_at(t)
         ds = np.clip(self.law._eval(t, 0), 0.0, self.path.length) - s_in
-        E[0] = Q[0] + Q[1] * ds[:, None]
+        return Q[0] + Q[1] * ds[:, None]
+
+    def _eval_all(self, t: Array) -> Array:
+        E = super()._eval_all(t)
+        Q, _, s_in = self._jet_at(t)
+        E[0] = self._position(Q, t, s_in)
         return E
+
+    def jerk_within_pieces(self, limits: Any, rate: float = 20_000.0) -> float:
+        """Largest |q⃛_j| / J_j between the switches of s̈, on the dense grid at
+        ``rate`` [Hz] (reference only: at the switches the jerk is unbounded).
+
+        Parameters
+        ----------
+        limits : DeltaRobot or Limits
+        """
+        from ..robot import DeltaRobot, Limits
+        lim = limits.limits if isinstance(limits, DeltaRobot) else limits
+        if not isinstance(lim, Limits):
+            raise ValidationError("`limits` must be a DeltaRobot or a Limits")
+        _, E, _, _ = self._dense_jet(rate)
+        return float((np.abs(E[3]).max(axis=0) / lim.as_array()[2]).max())
 
     def verify(self, limits: Any, rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
-        rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range)
-        self.jerk_within_pieces = float((np.abs(E[3]).max(axis=0) / Lim[2]).max())
+        rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range, orders=2)
+        if any((3, j) not in jumps for j in range(3)):
+            # a joint whose q̈ does not jump has a finite jerk: evaluate it
+            rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range)
         if m:
             d = np.abs(E[2, n + 2 * m:n + 3 * m] - E[2, n + m:n + 2 * m]).max(axis=1)
             i = int(np.argmax(d))
@@ -598,11 +620,11 @@ def _predicted_ratios(path: JointPath, sol: ToppraGrid, limits: Limits, samples:
     if jets is not None and jets[0].shape == (N, samples + 1, 3):
         # the sub-samples are the constraint's points: only the midpoints are new
         q1[:, 0::2], q2[:, 0::2] = jets
-        Q = path.derivatives(sm[:, 1::2].ravel())
+        Q = path.derivatives(sm[:, 1::2].ravel(), 2)
         q1[:, 1::2] = Q[1].reshape(N, samples, 3)
         q2[:, 1::2] = Q[2].reshape(N, samples, 3)
     else:
-        Q = path.derivatives(sm.ravel())
+        Q = path.derivatives(sm.ravel(), 2)
         q1[:] = Q[1].reshape(N, m + 1, 3)
         q2[:] = Q[2].reshape(N, m + 1, 3)
     lim = limits.as_array()
@@ -688,7 +710,8 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         solve, before any fix),
         ``verified_va`` (velocity, acceleration and joint range hold on the
         dense grid), ``jerk_bounded`` (False when q̈ jumps), ``acceleration_jump``
-        [rad/s²], ``jerk_within_pieces`` (jerk ratio between the jumps), ``verify``.
+        [rad/s²], ``verify`` (the jerk ratio between the jumps is
+        :meth:`ToppraTrajectory.jerk_within_pieces`).
 
     Raises
     ------
@@ -783,7 +806,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                 # exact time scaling; half as much again, since the peaks are sharp and
                 # a new verification grid samples them at other times
                 scale *= 1.0 + 1.5 * (r - 1.0) + 1e-9
-    jump, within = traj.acceleration_jump, traj.jerk_within_pieces
+    jump = traj.acceleration_jump
     traj.info = make_info(
         "toppra", sol.status, len(gp), total.elapsed,
         toppra_time=toppra_time, verify_time=verify_time,
@@ -791,7 +814,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         time_scale=scale, overshoot_iterations=len(history) - 1, refinements=refinements,
         history=history,
         predicted_ratios=predicted, verified_va=va_ok(rep), jerk_bounded=rep.worst["jerk"] < math.inf,
-        acceleration_jump=jump, jerk_within_pieces=within,
+        acceleration_jump=jump,
         zero_end_acceleration=bool(zero_end_acceleration), interval_samples=interval_samples,
         path_velocity_cap_hit=bool(np.max(sol.sd) ** 2 >= 0.999 * X_CAP),
         verify=rep.to_dict())
