@@ -192,6 +192,23 @@ def test_composite_requires_c0():
     np.testing.assert_allclose(p(1.0, 1), [0, 1, 0])
 
 
+@pytest.mark.parametrize("style", STYLES)
+def test_composite_path_at_unsorted_parameters(style):
+    """Parameters in any order (a verification grid with its breakpoint samples
+    appended) give, point by point, the values of the sorted evaluation."""
+    path = waypoint_path(waypoints_task(SEED), 0.002, style)
+    rng = np.random.default_rng(7)
+    s = np.concatenate([np.linspace(0.0, path.length, 2001), path.breakpoints])
+    perm = rng.permutation(len(s))
+    order = np.argsort(s, kind="stable")
+    ref = path.derivatives(s[order])
+    out = path.derivatives(s[perm])
+    back = np.empty_like(out)
+    back[:, perm] = out
+    np.testing.assert_array_equal(back[:, order], ref)
+    np.testing.assert_array_equal(path(s[perm], 1), path.derivatives(s[perm])[1])
+
+
 def _joins(path: CompositePath) -> np.ndarray:
     return path.offsets[1:-1]
 

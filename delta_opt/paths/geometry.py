@@ -544,28 +544,30 @@ class CompositePath(CartesianPath):
 
     def _apply(self, s: Array, fn, side: str = "right") -> Array:
         k = self.segment_index(s, side)
-        if len(k) > 1 and np.all(k[1:] >= k[:-1]):
-            # sorted (a verification or sampling grid): contiguous runs, no masks
-            cuts = np.flatnonzero(np.diff(k)) + 1
-            starts = np.concatenate([[0], cuts])
-            ends = np.concatenate([cuts, [len(k)]])
-            parts = []
-            for a, b in zip(starts, ends):
-                i = int(k[a])
-                seg = self.segments[i]
-                parts.append(fn(seg, np.clip(s[a:b] - self.offsets[i], 0.0, seg.length)))
-            return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-2)
-        out = None
-        for i in np.unique(k):
-            m = k == i
+        if len(k) > 1 and not np.all(k[1:] >= k[:-1]):
+            # unsorted (e.g. a verification grid with the samples at its breakpoints
+            # appended): evaluate in segment order, then put back in place; a boolean
+            # mask per segment cost O(segments × samples) (measured: 24 ms of a 100 ms
+            # verification of a 57-segment path); each segment still sees the same
+            # points in the same order, so the values are the same
+            order = np.argsort(k, kind="stable")
+            vals = self._runs(s[order], k[order], fn)
+            out = np.empty_like(vals)
+            out[..., order, :] = vals
+            return out
+        return self._runs(s, k, fn)
+
+    def _runs(self, s: Array, k: Array, fn) -> Array:
+        """``fn`` on each run of equal, non-decreasing segment indices ``k``, joined."""
+        cuts = np.flatnonzero(np.diff(k)) + 1
+        starts = np.concatenate([[0], cuts])
+        ends = np.concatenate([cuts, [len(k)]])
+        parts = []
+        for a, b in zip(starts, ends):
+            i = int(k[a])
             seg = self.segments[i]
-            local = np.clip(s[m] - self.offsets[i], 0.0, seg.length)
-            val = fn(seg, local)
-            if out is None:
-                out = np.empty(val.shape[:-2] + (len(s), 3))
-            out[..., m, :] = val
-        assert out is not None  # s is never empty here (internal invariant)
-        return out
+            parts.append(fn(seg, np.clip(s[a:b] - self.offsets[i], 0.0, seg.length)))
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-2)
 
     def _eval(self, s: Array, order: int) -> Array:
         if len(s) == 0:

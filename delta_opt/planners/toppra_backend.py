@@ -432,9 +432,9 @@ class ToppraTrajectory(PathTrajectory):
     * ``verify`` is the standard dense-grid check of velocity, acceleration and the
       joint range; a jump of q̈ at a grid switch is an unbounded jerk, reported as a
       jerk ratio of ``inf`` with a violation.  Since the jerk is unbounded anyway,
-      ``verify`` evaluates q, q̇, q̈ only (the IK jets to second order: about 20 %
-      less time on the 20 kHz grid); only if some joint's q̈ never jumps is q⃛
-      evaluated too, for that joint's finite jerk ratio.  The jerk between the
+      ``verify`` evaluates q, q̇, q̈ only (the IK jets to second order: measured
+      12-15 % less time on the 20 kHz grid of the benchmark paths); only if some
+      joint's q̈ never jumps is q⃛ evaluated too, for that joint's finite jerk ratio.  The jerk between the
       switches is :meth:`jerk_within_pieces` (reference only, computed on request).
     * The position is carried back from the one-sided s to the exact s to first order.
     """
