@@ -491,12 +491,8 @@ class ToppraTrajectory(PathTrajectory):
         ----------
         limits : DeltaRobot or Limits
         """
-        from ..robot import DeltaRobot, Limits
-        lim = limits.limits if isinstance(limits, DeltaRobot) else limits
-        if not isinstance(lim, Limits):
-            raise ValidationError("`limits` must be a DeltaRobot or a Limits")
-        _, E, _, _ = self._dense_jet(rate)
-        return float((np.abs(E[3]).max(axis=0) / lim.as_array()[2]).max())
+        _, _, E, _, _, _, Lim = self._verify(limits, rate, None)     # all four orders
+        return float((np.abs(E[3]).max(axis=0) / Lim[2]).max())
 
     def verify(self, limits: Any, rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
