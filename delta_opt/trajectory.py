@@ -194,7 +194,8 @@ class Trajectory(ABC):
     def _eval_upto(self, t: Array, orders: int) -> Array:
         """q and its first ``orders`` (1 … 3) time derivatives at ``t``, shape
         (orders + 1, N, 3) (overridden where the higher orders cost extra work)."""
-        return self._eval_all(t)[:orders + 1]
+        E = self._eval_all(t)
+        return E if orders >= 3 else E[:orders + 1]
 
     def dense_times(self, rate: float = 20_000.0) -> Array:
         """The verification grid: uniform at ``rate`` [Hz] plus both sides of every
@@ -226,8 +227,7 @@ class Trajectory(ABC):
         T = self._duration
         t = np.concatenate([tu, inner, np.clip(inner - eps, 0.0, T),
                             np.clip(inner + eps, 0.0, T)])
-        E = self._eval_all(t) if orders >= 3 else self._eval_upto(t, orders)
-        return t, E, len(tu), len(inner)
+        return t, self._eval_upto(t, orders), len(tu), len(inner)
 
     @staticmethod
     def _jumps(E: Array, t: Array, n: int, m: int,

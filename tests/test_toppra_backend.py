@@ -10,6 +10,7 @@ import pytest
 
 from delta_opt.errors import SolverError, ValidationError
 from delta_opt.paths import Arc, Line, adept_path, waypoint_path
+from delta_opt.paths.base import PathTrajectory, PiecewiseTimeLaw
 from delta_opt.planners import plan
 from delta_opt.planners.toppra_backend import (
     ToppraTrajectory,
@@ -19,7 +20,6 @@ from delta_opt.planners.toppra_backend import (
     solve_toppra_grid,
     time_law_from_grid,
 )
-from delta_opt.paths.base import PathTrajectory, PiecewiseTimeLaw
 from delta_opt.robot import DeltaRobot
 from delta_opt.tasks import random_waypoints, waypoints_path
 from delta_opt.trajectory import VERIFY_RTOL

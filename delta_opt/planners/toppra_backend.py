@@ -434,8 +434,9 @@ class ToppraTrajectory(PathTrajectory):
       jerk ratio of ``inf`` with a violation.  Since the jerk is unbounded anyway,
       ``verify`` evaluates q, q̇, q̈ only (the IK jets to second order: measured
       12-15 % less time on the 20 kHz grid of the benchmark paths); only if some
-      joint's q̈ never jumps is q⃛ evaluated too, for that joint's finite jerk ratio.  The jerk between the
-      switches is :meth:`jerk_within_pieces` (reference only, computed on request).
+      joint's q̈ never jumps is q⃛ evaluated too, for that joint's finite jerk ratio.
+      The jerk between the switches is :meth:`jerk_within_pieces` (reference only,
+      computed on request).
     * The position is carried back from the one-sided s to the exact s to first order.
     """
 
