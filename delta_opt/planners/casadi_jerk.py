@@ -253,6 +253,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                  "time": time.perf_counter() - t0}
 
     pieces = _pieces(path, stop_s)
+    curvature = _curvature_measure(path, pieces)    # one path, one measure for every grid
     opts = dict(ipopt_options or {})
 
     grids = [grid] if grid is not None else []
@@ -276,7 +277,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         coarse = max(_grid_size(grid // 4), 2 * (len(pieces) - 1))
         try:
             warm = _solve_grid(path, robot, limits, pieces, stop_s, coarse, prof,
-                               check_points, opts, regularisation, 1, certify=False)
+                               check_points, opts, regularisation, 1, certify=False,
+                               curvature=curvature)
             prof = Profile.from_law(warm.law)
             duals = warm._duals  # type: ignore[attr-defined]
             warm_info["presolve_grid"] = coarse
@@ -289,7 +291,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     for n in grids:
         try:
             traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points,
-                               opts, regularisation, max_certify, duals=duals, errors=errors)
+                               opts, regularisation, max_certify, duals=duals, errors=errors,
+                               curvature=curvature)
         except SolverError as exc:
             best = exc.best
             if (grid is not None or exc.status != "not_certified" or n == grids[-1]
@@ -384,8 +387,22 @@ def _piece_times(traj: PathTrajectory, pieces: Array) -> Array:
     return np.diff(traj.law.breakpoints[idx])
 
 
+def _curvature_measure(path: JointPath, pieces: Array) -> tuple[Array, Array]:
+    """The samples sf of [0, length] (the pieces' ends among them) and the cumulative
+    curvature measure c(sf) of :func:`_place_nodes`: a property of the path alone,
+    computed once per plan and shared by its grids."""
+    L = float(pieces[-1])
+    sf = np.unique(np.concatenate([np.linspace(0.0, L, 4001), pieces]))
+    Q = np.asarray(path.derivatives(sf))
+    n1 = np.maximum(np.linalg.norm(Q[1], axis=1), 1e-300)
+    dens = np.linalg.norm(Q[2], axis=1) / n1 + np.sqrt(np.linalg.norm(Q[3], axis=1) / n1)
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(sf))])
+    return sf, c
+
+
 def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile,
-                 errors: Array | None = None) -> Array:
+                 errors: Array | None = None,
+                 curvature: tuple[Array, Array] | None = None) -> Array:
     """N intervals over the pieces between breakpoints, at equal shares of the measure
     ``_WEIGHTS`` · (s/length, t/duration, c/c_total), where t is the time of ``prof``
     and c(s) = ∫ |q''|/|q'| + (|q'''|/|q'|)^{1/2} ds a curvature measure of the joint path
@@ -396,13 +413,12 @@ def _place_nodes(path: JointPath, pieces: Array, N: int, prof: Profile,
     in proportion to these changes, an a-posteriori estimate of where the grid is still
     too coarse (measured: on a 10-point random path of the ``irb360`` the 2 mm blends
     still lost 10-20 % of their time per doubling under the measure alone, and the grid
-    did not converge by 896 intervals)."""
+    did not converge by 896 intervals).
+
+    ``curvature``: :func:`_curvature_measure` of this path and these pieces, when the
+    caller has it already."""
     L = float(pieces[-1])
-    sf = np.unique(np.concatenate([np.linspace(0.0, L, 4001), pieces]))
-    Q = np.asarray(path.derivatives(sf))
-    n1 = np.maximum(np.linalg.norm(Q[1], axis=1), 1e-300)
-    dens = np.linalg.norm(Q[2], axis=1) / n1 + np.sqrt(np.linalg.norm(Q[3], axis=1) / n1)
-    c = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(sf))])
+    sf, c = curvature if curvature is not None else _curvature_measure(path, pieces)
     t = prof.time_of(sf)
     w = _WEIGHTS
     meas = w[0] * sf / L + w[1] * (t - t[0]) / max(t[-1] - t[0], 1e-300) \
@@ -550,16 +566,18 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 N: int, prof: Profile, m: int, opts: dict[str, Any],
                 regularisation: float, max_certify: int, certify: bool = True,
                 duals: tuple[Array, Array, Array] | None = None,
-                errors: Array | None = None) -> PathTrajectory:
-    """One grid: place nodes (``errors``: see :func:`_place_nodes`), solve, certify on the dense grid, tighten where violated
-    and re-solve from the previous optimum, until certified (``certify=False``: the
-    first optimum, uncertified, as a warm start only).
+                errors: Array | None = None,
+                curvature: tuple[Array, Array] | None = None) -> PathTrajectory:
+    """One grid: place nodes (``errors``, ``curvature``: see :func:`_place_nodes`), solve,
+    certify on the dense grid, tighten where violated and re-solve from the previous
+    optimum, until certified (``certify=False``: the first optimum, uncertified, as a
+    warm start only).
 
     ``duals`` = (nodes, λ_x, λ_g) of the optimum on another grid: its multipliers,
     carried over to this grid by :func:`_map_duals`, start the first solve from the
     warm-start solver (adaptive μ from 1e-6) instead of a cold barrier start.  The
     optimum is attached to the result as ``traj._duals`` for the next grid."""
-    nodes = _place_nodes(path, pieces, N, prof, errors)
+    nodes = _place_nodes(path, pieces, N, prof, errors, curvature)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
     h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
     ds = np.diff(nodes)
