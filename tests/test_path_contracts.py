@@ -60,22 +60,30 @@ def test_joint_path_derivatives_match_finite_differences():
         assert np.max(np.abs(fd - ex)) < 1e-5 * max(1.0, np.max(np.abs(ex)))
 
 
-@pytest.mark.parametrize("kind", ["cartesian", "joint-waypoints"])
+@pytest.mark.parametrize("kind", ["cartesian-g2", "cartesian-arc", "joint-waypoints"])
 def test_derivatives_up_to_a_lower_order_are_the_leading_rows(kind):
     """``derivatives(s, order)`` gives rows 0 … order of the full jet, bit for bit
-    (the IK jet of a Cartesian path skips the higher orders), and names a bad order."""
-    if kind == "cartesian":
-        jp = adept_path(SEED, style="g2").joint_path(SEED)
+    (the IK jet of a Cartesian path skips the higher orders, and the segments of a
+    composite Cartesian path fill only those rows), also at unsorted parameters, and
+    names a bad order."""
+    if kind.startswith("cartesian"):
+        jp = adept_path(SEED, style=kind.split("-")[1]).joint_path(SEED)
     else:
         jp = JointWaypointPath(SEED, SEED.ik(waypoints_task(SEED)), tolerance=0.01,
                                style="g2")
     s = np.linspace(0.0, jp.length, 301)
+    perm = np.random.default_rng(3).permutation(301)
     full = jp.derivatives(s)
     assert full.shape == (4, 301, 3)
-    for order in (1, 2, 3):
-        part = jp.derivatives(s, order)
-        assert part.shape == (order + 1, 301, 3)
-        np.testing.assert_array_equal(part, full[:order + 1])
+    curves = [jp] if jp.cartesian is None else [jp, jp.cartesian]
+    for curve in curves:
+        full = curve.derivatives(s)
+        for order in (1, 2, 3):
+            part = curve.derivatives(s, order)
+            assert part.shape == (order + 1, 301, 3)
+            np.testing.assert_array_equal(part, full[:order + 1])
+            np.testing.assert_array_equal(curve.derivatives(s[perm], order),
+                                          full[:order + 1, perm])
     for bad in (0, 4, 2.5, True):
         with pytest.raises(ValidationError, match="`order`"):
             jp.derivatives(s, bad)

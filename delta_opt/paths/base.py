@@ -83,6 +83,12 @@ class _Curve(ABC):
         """``derivatives`` of a validated 1-D ``sa`` (overridden where cheaper)."""
         return np.stack([self._eval(sa, k) for k in range(4)])
 
+    def _fill(self, sa: Array, out: Array) -> None:
+        """Write the derivatives 0 … len(out) − 1 at a validated 1-D ``sa`` into
+        ``out`` (K + 1, len(sa), 3), e.g. a slice of a composite's result (overridden
+        where the higher orders cost extra work)."""
+        out[...] = self._derivatives(sa)[:len(out)]
+
 
 class CartesianPath(_Curve):
     """A Cartesian curve p(s) [m] parametrised by arc length s [m].

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validate as V
 from ..errors import ValidationError
-from .base import Array, CartesianPath, _param
+from .base import Array, CartesianPath, _jet_order, _param
 
 __all__ = ["G2_ROUND", "G2_SPEC", "Arc", "Circle", "CompositePath", "Line",
            "QuinticBezierBlend"]
@@ -71,10 +71,16 @@ class Line(CartesianPath):
         return np.zeros((len(s), 3))
 
     def _derivatives(self, sa: Array) -> Array:
-        out = np.zeros((4, len(sa), 3))
-        out[0] = self.start + sa[:, None] * self.tangent
-        out[1] = self.tangent
+        out = np.empty((4, len(sa), 3))
+        self._fill(sa, out)
         return out
+
+    def _fill(self, sa: Array, out: Array) -> None:
+        np.multiply(sa[:, None], self.tangent, out=out[0])
+        out[0] += self.start
+        if len(out) > 1:
+            out[1] = self.tangent
+            out[2:] = 0.0
 
     def __repr__(self) -> str:
         return f"Line({self.start.tolist()}, {self.end.tolist()})"
@@ -180,16 +186,22 @@ class Arc(CartesianPath):
         return k * (sn * self._u - c * self._v)
 
     def _derivatives(self, sa: Array) -> Array:
+        out = np.empty((4, len(sa), 3))
+        self._fill(sa, out)
+        return out
+
+    def _fill(self, sa: Array, out: Array) -> None:
         phi = sa / self.radius
         c, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
         rad = c * self._u + sn * self._v          # unit radial direction
-        tan = c * self._v - sn * self._u          # unit tangent
-        out = np.empty((4, len(sa), 3))
         out[0] = self.center + self.radius * rad
-        out[1] = tan
-        out[2] = rad * (-1.0 / self.radius)
-        out[3] = tan * (-1.0 / self.radius**2)
-        return out
+        if len(out) > 1:
+            tan = c * self._v - sn * self._u      # unit tangent
+            out[1] = tan
+            if len(out) > 2:
+                out[2] = rad * (-1.0 / self.radius)
+            if len(out) > 3:
+                out[3] = tan * (-1.0 / self.radius**2)
 
     def __repr__(self) -> str:
         return (f"Arc(center={self.center.tolist()}, radius={self.radius:.6g}, "
@@ -575,10 +587,38 @@ class CompositePath(CartesianPath):
         return self._apply(s, lambda seg, u: seg._eval(u, order))
 
     def _derivatives(self, sa: Array) -> Array:
+        out = np.empty((4, len(sa), 3))
+        self._fill(sa, out)
+        return out
+
+    def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
+        sa, _ = _param(s, self.length)
+        out = np.empty((_jet_order(order) + 1, len(sa), 3))
+        self._fill(sa, out)
+        return out
+
+    def _fill(self, sa: Array, out: Array) -> None:
+        # each segment writes its rows of ``out`` in place (joining per-segment results
+        # copied all of them once more: 1 of 2 ms on the 17-segment waypoint path);
+        # the local parameters are clipped to each segment: no re-validation
         if len(sa) == 0:
-            return np.zeros((4, 0, 3))
-        # the local parameters are clipped to each segment already: no re-validation
-        return self._apply(sa, lambda seg, u: seg._derivatives(u))
+            return
+        k = self.segment_index(sa)
+        if len(k) > 1 and not np.all(k[1:] >= k[:-1]):
+            order = np.argsort(k, kind="stable")     # as in ``_apply``
+            tmp = np.empty_like(out)
+            self._fill_runs(sa[order], k[order], tmp)
+            out[:, order] = tmp
+        else:
+            self._fill_runs(sa, k, out)
+
+    def _fill_runs(self, s: Array, k: Array, out: Array) -> None:
+        """``_fill`` of each run of equal, non-decreasing segment indices ``k``."""
+        cuts = np.flatnonzero(np.diff(k)) + 1
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(k)]])):
+            i = int(k[a])
+            seg = self.segments[i]
+            seg._fill(np.clip(s[a:b] - self.offsets[i], 0.0, seg.length), out[:, a:b])
 
     def evaluate(self, s: ArrayLike, order: int = 0, side: str = "right") -> Array:
         """Like ``path(s, order)`` but with the chosen one-sided limit at the joins."""
