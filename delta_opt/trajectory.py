@@ -225,9 +225,19 @@ class Trajectory(ABC):
         """
         tu, inner, eps = self._dense_parts(rate)
         T = self._duration
-        t = np.concatenate([tu, inner, np.clip(inner - eps, 0.0, T),
-                            np.clip(inner + eps, 0.0, T)])
-        return t, self._eval_upto(t, orders), len(tu), len(inner)
+        m = len(inner)
+        left, right = np.clip(inner - eps, 0.0, T), np.clip(inner + eps, 0.0, T)
+        t = np.concatenate([tu, inner, left, right])
+        if m == 0:
+            return t, self._eval_upto(t, orders), len(tu), 0
+        # two evaluations in increasing time (the uniform grid; each breakpoint's left,
+        # centre and right): a path then sees increasing parameters and needs no sort
+        # (a composite path's argsort and scatter cost 10 % of a verification)
+        Eu = self._eval_upto(tu, orders)
+        Eb = self._eval_upto(np.stack([left, inner, right], axis=1).ravel(), orders)
+        Eb = Eb.reshape(Eb.shape[0], m, 3, Eb.shape[-1])
+        E = np.concatenate([Eu, Eb[:, :, 1], Eb[:, :, 0], Eb[:, :, 2]], axis=1)
+        return t, E, len(tu), m
 
     @staticmethod
     def _jumps(E: Array, t: Array, n: int, m: int,
@@ -308,15 +318,20 @@ class Trajectory(ABC):
         L = lim.as_array()
         ratios: dict[str, list[float]] = {}
         violations = []
-        if not np.all(np.isfinite(E[0])):
+        q_lo, q_hi = float(E[0].min()), float(E[0].max())    # a NaN reaches both
+        if not (math.isfinite(q_lo) and math.isfinite(q_hi)):
             raise ValidationError("trajectory has a non-finite position")
         jumps = self._jumps(E, t, n, m, L)
+        # joint-major copy: a max over axis 0 of (samples, 3) is ~60x slower per element
+        # than over a contiguous row (measured: 0.39 ms vs 6 µs at 19 000 samples)
+        Et = np.ascontiguousarray(E[1:].transpose(0, 2, 1))
         for k, name in enumerate(QUANTITIES, start=1):
             if k < len(E):
-                val = np.abs(E[k])
-                if not np.all(np.isfinite(val)):
+                # max |x| = max(max x, −min x); a NaN or ±inf anywhere reaches the result
+                peak = np.maximum(Et[k - 1].max(axis=1), -Et[k - 1].min(axis=1))
+                if not np.all(np.isfinite(peak)):
                     raise ValidationError(f"trajectory has a non-finite {name}")
-                r = val.max(axis=0) / L[k - 1]
+                r = peak / L[k - 1]
             else:                           # not evaluated (``orders``): see above
                 r = np.full(3, math.nan)
             for j in range(3):
@@ -327,14 +342,13 @@ class Trajectory(ABC):
                     violations.append(f"{name} of joint {j + 1} is unbounded: the "
                                       f"{_LOWER[k]} jumps by {size:.4g} at t = {tj:.4f} s")
                 elif r[j] > 1 + VERIFY_RTOL:
-                    tw = float(t[np.argmax(val[:, j])])
+                    tw = float(t[np.argmax(np.abs(Et[k - 1, j]))])
                     violations.append(f"{name} of joint {j + 1} is {r[j]:.4f} x its limit "
                                       f"at t = {tw:.4f} s")
             ratios[name] = r.tolist()
-        q = E[0]
         margin = math.inf
         if jr is not None:
-            margin = float(min((q - jr[0]).min(), (jr[1] - q).min()))
+            margin = float(min(q_lo - jr[0], jr[1] - q_hi))
             if margin < 0:
                 violations.append(f"joint range left by {math.degrees(-margin):.3f} deg")
         worst = {k: max(v) for k, v in ratios.items()}

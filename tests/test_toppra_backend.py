@@ -20,6 +20,7 @@ from delta_opt.planners.toppra_backend import (
     solve_toppra_grid,
     time_law_from_grid,
 )
+from delta_opt.profiles import ScaledLaw, poly4567
 from delta_opt.robot import DeltaRobot
 from delta_opt.tasks import random_waypoints, waypoints_path
 from delta_opt.trajectory import VERIFY_RTOL
@@ -130,6 +131,19 @@ def test_verify_without_jerk_jets_is_the_full_verification(robot):
     E = traj._dense_jet(20_000.0)[1]
     assert np.isfinite(within)
     assert within == float((np.abs(E[3]).max(axis=0) / robot.limits.as_array()[2]).max())
+
+
+@pytest.mark.parametrize("orders", [2, 3])
+def test_dense_grid_is_evaluated_in_increasing_time(orders):
+    """The verification samples are evaluated in two runs of increasing time (uniform
+    grid; left, centre, right of each breakpoint) and put back in the layout of
+    ``_dense_jet``: the values of one evaluation of the whole grid, bit for bit."""
+    jp = waypoints_path(SEED).joint_path(SEED)
+    for traj in (plan_toppra(jp, SEED, grid=100),
+                 PathTrajectory(jp, ScaledLaw(poly4567(), jp.length, 1.3))):
+        t, E, n, m = traj._dense_jet(20_000.0, orders)
+        assert m == len(traj.breakpoints) - 2 > 0 and E.shape == (orders + 1, n + 3 * m, 3)
+        np.testing.assert_array_equal(E, traj._eval_upto(t, orders))
 
 
 def test_verify_evaluates_the_jerk_where_the_acceleration_does_not_jump():
