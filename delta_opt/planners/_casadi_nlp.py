@@ -81,6 +81,11 @@ DEFAULT_IPOPT: dict[str, Any] = {
     # same iterations and optima, 22 % less planning time
     "ipopt.mumps_scaling": 0,
     "ipopt.mumps_permuting_scaling": 0,
+    # no obligatory iterative refinement of each linear solve (IPOPT still refines when
+    # the residual ratio exceeds its 1e-10): measured with IPOPT's timing statistics on
+    # three benchmark paths at N = 320-896, the same iterations and optima and 25-35 %
+    # less back-solve time (2-10 % of the IPOPT time)
+    "ipopt.min_refinement_steps": 0,
 }
 
 #: extra options of the solver used to re-solve from a previous optimum
