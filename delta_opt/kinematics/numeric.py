@@ -326,11 +326,10 @@ def ik_jet(g: Geometry, P: Array) -> Array:
     lead = P.shape[1:-1]
     Pf = P.reshape(P.shape[0], -1, 3)
     M = Pf.shape[1]
-    if M > JET_CHUNK:
-        out = np.concatenate([_ik_jet_flat(g, Pf[:, i:i + JET_CHUNK])
-                              for i in range(0, M, JET_CHUNK)], axis=1)
-    else:
-        out = _ik_jet_flat(g, Pf)
+    out = np.empty(Pf.shape)
+    U = g.u                                # the arms' radial unit vectors, once per call
+    for i in range(0, M, JET_CHUNK):       # each block writes its rows of ``out``
+        _ik_jet_flat(g, Pf[:, i:i + JET_CHUNK], U, out[:, i:i + JET_CHUNK])
     return out.reshape((P.shape[0],) + lead + (3,))
 
 
@@ -339,14 +338,15 @@ def ik_jet(g: Geometry, P: Array) -> Array:
 JET_CHUNK = 1536
 
 
-def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
-    """``ik_jet`` of a block Pf (K + 1, M, 3) → (K + 1, M, 3)."""
+def _ik_jet_flat(g: Geometry, Pf: Array, U: Array, out: Array) -> None:
+    """``ik_jet`` of a block Pf (K + 1, M, 3), written into ``out`` (K + 1, M, 3);
+    ``U`` = ``g.u``."""
     K = Pf.shape[0] - 1
     L2 = 2.0 * g.L
     # arm-local x_i = p·u_i + r − R and its s-derivatives, laid out (K + 1, 3 arms, M) so
     # that per-point factors broadcast along the last axis (contiguous, fast); y_i = p·v_i
     # enters only through x_i² + y_i² = |p_xy|² + 2 (r − R) p·u_i + (r − R)²
-    X = g.u @ Pf.transpose(0, 2, 1)
+    X = U @ Pf.transpose(0, 2, 1)
     d = g.r - g.R
     X[0] += d
     Z = Pf[..., 2]
@@ -383,7 +383,8 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
     c1 = -2.0 * (dot(p0, p1) + d * x1)   # derivatives of c, by Leibniz' rule on |p|², x
     H1 = z1 * LS - x1 * LC
     t1 = (H1 - c1) * iD
-    out = [theta0, t1]
+    out[0] = theta0.T
+    out[1] = t1.T
     if K >= 2:
         x2, z2, p2 = X[2], Z[2], Pf[2]
         c2 = -2.0 * (dot(p1, p1) + dot(p0, p2) + d * x2)
@@ -391,7 +392,7 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
         K1 = z1 * LC + x1 * LS
         t1sq = t1 * t1
         t2 = (H2 - c2 + 2.0 * t1 * K1 - t1sq * c) * iD
-        out.append(t2)
+        out[2] = t2.T
     if K >= 3:
         x3, z3, p3 = X[3], Z[3], Pf[3]
         c3 = -2.0 * (3.0 * dot(p1, p2) + dot(p0, p3) + d * x3)
@@ -399,5 +400,4 @@ def _ik_jet_flat(g: Geometry, Pf: Array) -> Array:
         K2 = z2 * LC + x2 * LS
         t3 = (H3 - c3 + 3.0 * (t1 * K2 + t2 * K1 - t1sq * H1 - t1 * t2 * c)
               + t1sq * t1 * s) * iD
-        out.append(t3)
-    return np.stack(out).transpose(0, 2, 1)
+        out[3] = t3.T
