@@ -359,7 +359,7 @@ def _ik_jet_flat(g: Geometry, Pf: Array, U: Array, out: Array) -> None:
     # x² + y² = |p_xy|² + 2d·x − d²; θ is the kinked-out root γ + α of ``ik_mask``:
     # cosθ = (ac − bs)/ρ², sinθ = (bc + as)/ρ², s = √(ρ² − c²).  That root gives the
     # two factors of the chain rule without cos/sin: H_0 = a cosθ + b sinθ = c (F = 0)
-    # and D = ∂F/∂θ = −a sinθ + b cosθ = −s (measured: 30 % less time per point)
+    # and D = ∂F/∂θ = −a sinθ + b cosθ = −s (measured: 20–30 % less time per point)
     c = -(dot(p0, p0) + (g.L**2 - g.l**2 - d * d) + 2.0 * d * x0)
     a = -L2 * x0
     b = L2 * z0
