@@ -484,3 +484,49 @@ def test_solver_cache_drops_the_least_recently_used(monkeypatch):
     assert nlp.get_solver(6, 1, None, 0.0)[2]          # full: drops 5, keeps 4
     assert not nlp.get_solver(4, 1, None, 0.0)[2]
     assert nlp.get_solver(5, 1, None, 0.0)[2]          # 5 was dropped: built again
+
+
+def _slowed(traj: PathTrajectory, rho: float) -> PathTrajectory:
+    """``traj`` run ρ times slower, s̃(t) = s(t/ρ): still within every limit, and a
+    stand-in for a worse local optimum of the same grid."""
+    from delta_opt.paths.base import PiecewiseTimeLaw
+    pp = traj.law._pp[0]
+    deg = pp.c.shape[0] - 1
+    law = PiecewiseTimeLaw(pp.x * rho, pp.c / rho ** (deg - np.arange(deg + 1))[:, None])
+    out = PathTrajectory(traj.path, law, info=dict(traj.info))
+    out._duals = traj._duals
+    return out
+
+
+def test_stalled_doubling_resolves_the_coarser_grid_from_the_finer_optimum(
+        g2, robot, monkeypatch):
+    """When a doubling stalls (the change fell by less than half) with the finer grid
+    faster, the coarser grid is solved again from the finer optimum and the two are
+    compared in the same basin.  Here the first optimum on 80 intervals is replaced
+    by a 2 % slower timing (a worse local optimum): without the re-solve the doubling
+    would not converge by 160."""
+    import delta_opt.planners.casadi_jerk as cj
+    real = cj._solve_grid
+    calls: list[int] = []
+
+    def solve(*args, **kwargs):
+        N = args[5]
+        calls.append(N)
+        traj = real(*args, **kwargs)
+        return _slowed(traj, 1.02) if calls.count(80) == 1 and N == 80 else traj
+
+    monkeypatch.setattr(cj, "_solve_grid", solve)
+    traj = plan_casadi_jerk(g2, robot, initial_grid=40, max_grid=160)
+    c = traj.info["convergence"]
+    assert calls == [40, 80, 160, 80]
+    assert c["converged"] and c["grids"] == [40, 80, 160] and c["resolved"] == [80]
+    assert c["relative_change"] < 0.005 and traj.info["grid"] == 160
+    assert traj.verify(robot).ok
+    # the re-solved coarse duration replaces the slowed one in the history
+    assert c["durations"][1] < c["durations"][0]
+    # without the slowed optimum the doubling converges with no re-solve, to the same
+    # duration within the convergence tolerance (the 160 grid started elsewhere)
+    monkeypatch.setattr(cj, "_solve_grid", real)
+    plain = plan_casadi_jerk(g2, robot, initial_grid=40, max_grid=160)
+    assert plain.info["convergence"]["resolved"] == []
+    assert abs(plain.duration - traj.duration) / plain.duration < 0.005

@@ -52,8 +52,15 @@ with the curvature term between 80 and 160.)  With ``grid=None`` the grid starts
 max(``initial_grid``, 6 per piece), rounded up to a size {4, 5, 6, 7}·2^k (so that
 paths share cached NLPs), and is doubled (re-placed with the previous
 optimum's timing, which also warm-starts the next solve) until the certified duration
-changes by less than ``rtol``; the finer of the last two solutions is returned.  An
-explicit ``grid`` ≥ 160 is warm-started from an (uncertified) solve on a 4x coarser grid
+changes by less than ``rtol``; the finer of the last two solutions is returned.  Where the
+doubling stalls (the change fell by less than half) with the finer grid faster, the two
+optima may lie in different basins (the passage through a tight blend has several local
+optima: measured on irb360 random task 54, one 15 mm blend took 0.019 s in the optima
+of the doubling on 768 and 1536 intervals and 0.059 s in a solve on 768 intervals
+started from TOPP-RA), so the coarser grid is solved again, started from the finer
+optimum, and replaces its first solution when faster (``convergence["resolved"]``); the
+change then measures the discretisation alone (task 54 then converged at 1536
+intervals, 0.43 %, instead of ending at 1.13 %).  An explicit ``grid`` ≥ 160 is warm-started from an (uncertified) solve on a 4x coarser grid
 (measured on the g2 Adept path at N = 640: 40 instead of 119 IPOPT iterations, planning
 time 8.4 s → 2.7 s).
 
@@ -198,8 +205,9 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
         ``presolve_grid``, ``presolve_iterations``, ``presolve_fallback``: whether
         IPOPT had to be restarted with the fallback solver), ``convergence`` (grids,
-        durations [s], relative change, converged, and the ``uncertified`` grids of the
-        doubling whose certify loop stalled and which only warm-started the next),
+        durations [s], relative change, converged, the ``uncertified`` grids of the
+        doubling whose certify loop stalled and which only warm-started the next, and the
+        ``resolved`` grids solved again from the next grid's optimum),
         ``certify_rounds``, ``relaxation_gap`` (the duration's excess over the
         first, relaxed solve of the returned grid, whose limits hold at the check points
         only: what certification cost, at most, against the fastest timing on that
@@ -266,6 +274,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             n *= 2
     history: list[tuple[int, float]] = []
     uncertified: list[int] = []
+    resolved: list[int] = []
     result: PathTrajectory | None = None
     prev: PathTrajectory | None = None
     converged = grid is not None
@@ -309,7 +318,22 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             continue
         history.append((n, traj.duration))
         if prev is not None:
+            last_change = change
             change = abs(traj.duration - prev.duration) / traj.duration
+            if (change >= rtol and traj.duration < prev.duration
+                    and math.isfinite(last_change) and change >= 0.5 * last_change):
+                # the doubling stalls (the change fell by less than half) with the finer
+                # grid faster: the two optima may be in different basins (the passage
+                # through a tight blend has several).  The coarser grid re-solved from
+                # the finer optimum measures the discretisation alone; kept if faster
+                again = _resolve_coarser(path, robot, limits, pieces, stop_s, history[-2][0],
+                                         traj, check_points, opts, regularisation,
+                                         max_certify, curvature)
+                if again is not None and again.duration < prev.duration:
+                    resolved.append(history[-2][0])
+                    history[-2] = (history[-2][0], again.duration)
+                    prev = again
+                    change = abs(traj.duration - prev.duration) / traj.duration
             if change < rtol:
                 converged = True
                 result = traj
@@ -323,7 +347,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged,
-            "uncertified": uncertified}
+            "uncertified": uncertified, "resolved": resolved}
     result.info.update({"solve_time": time.perf_counter() - t_start,
                         "warm_start": warm_info, "convergence": conv})
     if not converged:
@@ -334,6 +358,20 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
 
 
 # ----------------------------------------------------------------------------- helpers
+def _resolve_coarser(path: JointPath, robot: Any, limits: Array, pieces: Array,
+                     stops: Array, N: int, fine: PathTrajectory, m: int,
+                     opts: dict[str, Any], regularisation: float, max_certify: int,
+                     curvature: tuple[Array, Array]) -> PathTrajectory | None:
+    """Grid N solved again, started from the optimum ``fine`` of a finer grid (nodes
+    placed by its timing; a cold barrier start, since multipliers do not carry over to
+    a coarser grid), certified; None if IPOPT or the certification fails."""
+    try:
+        return _solve_grid(path, robot, limits, pieces, stops, N, Profile.from_law(fine.law),
+                           m, opts, regularisation, max_certify, curvature=curvature)
+    except SolverError:
+        return None
+
+
 def _grid_size(n: int) -> int:
     """The smallest size ≥ n of the form 4·2^k, 5·2^k, 6·2^k or 7·2^k (the adaptive
     grid's sizes: 40, 48, 56, 64, 80, 96, …, at most 25 % above n).
