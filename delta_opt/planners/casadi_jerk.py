@@ -60,9 +60,9 @@ of the doubling on 768 and 1536 intervals and 0.059 s in a solve on 768 interval
 started from TOPP-RA), so the coarser grid is solved again, started from the finer
 optimum, and replaces its first solution when faster (``convergence["resolved"]``); the
 change then measures the discretisation alone (task 54 then converged at 1536
-intervals, 0.43 %, instead of ending at 1.13 %).  An explicit ``grid`` ≥ 160 is warm-started from an (uncertified) solve on a 4x coarser grid
-(measured on the g2 Adept path at N = 640: 40 instead of 119 IPOPT iterations, planning
-time 8.4 s → 2.7 s).
+intervals, 0.43 %, instead of ending at 1.13 %).  An explicit ``grid`` ≥ 160 is
+warm-started from an (uncertified) solve on a 4x coarser grid (measured on the g2 Adept
+path at N = 640: 40 instead of 119 IPOPT iterations, planning time 8.4 s → 2.7 s).
 
 *Warm start.*  TOPP-RA (velocity and acceleration limits, each phase between stops
 rest to rest), made jerk-bounded by averaging ṡ(t) over a moving window (which keeps
