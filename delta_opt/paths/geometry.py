@@ -344,18 +344,27 @@ class QuinticBezierBlend(CartesianPath):
 
     # -- polynomial evaluation in u
     def _poly(self, k: int, u: Array) -> Array:
+        # Horner in place (the same operations in the same order as out = out·u + c,
+        # from out = 0: the same values, without a temporary per step)
         c = self._a[k]
-        out = np.zeros((len(u), 3))
-        for coef in c[::-1]:  # Horner
-            out = out * u[:, None] + coef
+        out = np.empty((len(u), 3))
+        out[:] = c[-1]
+        uc = u[:, None]
+        for coef in c[-2::-1]:
+            out *= uc
+            out += coef
         return out
 
     def _speed(self, u: Array) -> Array:
-        """σ(u) = |p_u|, from the degree-8 polynomial σ² (one scalar Horner pass)."""
-        acc = np.zeros_like(u)
-        for coef in self._speed2[::-1]:
-            acc = acc * u + coef
-        return np.sqrt(np.maximum(acc, 0.0))
+        """σ(u) = |p_u|, from the degree-8 polynomial σ² (one scalar Horner pass, in
+        place as in :meth:`_poly`)."""
+        c = self._speed2
+        acc = np.full(np.shape(u), c[-1])
+        for coef in c[-2::-1]:
+            acc *= u
+            acc += coef
+        np.maximum(acc, 0.0, out=acc)
+        return np.sqrt(acc, out=acc)
 
     def _integrate(self, u0: Array, u1: Array) -> Array:
         """∫_{u0}^{u1} |p_u| du, vectorised (12-point Gauss–Legendre)."""
