@@ -564,35 +564,41 @@ class CompositePath(CartesianPath):
         return np.clip(k, 0, len(self.segments) - 1)
 
     def _apply(self, s: Array, fn, side: str = "right") -> Array:
-        k = self.segment_index(s, side)
-        if len(k) > 1 and not np.all(k[1:] >= k[:-1]):
-            # unsorted (e.g. a verification grid with the samples at its breakpoints
-            # appended): evaluate in segment order, then put back in place; a boolean
-            # mask per segment cost O(segments × samples) (measured: 24 ms of a 100 ms
-            # verification of a 57-segment path); each segment still sees the same
-            # points in the same order, so the values are the same
-            order = np.argsort(k, kind="stable")
-            vals = self._runs(s[order], k[order], fn)
-            out = np.empty_like(vals)
-            out[..., order, :] = vals
-            return out
-        return self._runs(s, k, fn)
+        """``fn(segment, local parameters)`` → (n, 3) of each segment, in place of s."""
+        out = np.empty((1, len(s), 3))
 
-    def _runs(self, s: Array, k: Array, fn) -> Array:
-        """``fn`` on each run of equal, non-decreasing segment indices ``k``, joined."""
+        def put(seg: CartesianPath, u: Array, rows: Array) -> None:
+            rows[0] = fn(seg, u)
+
+        self._write(s, self.segment_index(s, side), out, put)
+        return out[0]
+
+    def _write(self, s: Array, k: Array, out: Array, write) -> None:
+        """``write(segment, local parameters, rows of out)`` for each run of samples on
+        one segment (segment indices ``k``), into ``out`` (K, len(s), 3) in place of s.
+
+        Unsorted parameters (e.g. a grid with samples at its breakpoints appended) are
+        visited in segment order and put back in place: a boolean mask per segment cost
+        O(segments × samples) (measured: 24 ms of a 100 ms verification of a 57-segment
+        path).  Each segment sees the same points in the same order either way, so the
+        values are the same; the local parameters are clipped to the segment, not
+        re-validated.
+        """
+        if len(s) == 0:
+            return
+        order = None if np.all(k[1:] >= k[:-1]) else np.argsort(k, kind="stable")
+        if order is not None:
+            s, k = s[order], k[order]
+        rows = out if order is None else np.empty_like(out)
         cuts = np.flatnonzero(np.diff(k)) + 1
-        starts = np.concatenate([[0], cuts])
-        ends = np.concatenate([cuts, [len(k)]])
-        parts = []
-        for a, b in zip(starts, ends):
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(k)]])):
             i = int(k[a])
             seg = self.segments[i]
-            parts.append(fn(seg, np.clip(s[a:b] - self.offsets[i], 0.0, seg.length)))
-        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-2)
+            write(seg, np.clip(s[a:b] - self.offsets[i], 0.0, seg.length), rows[:, a:b])
+        if order is not None:
+            out[:, order] = rows
 
     def _eval(self, s: Array, order: int) -> Array:
-        if len(s) == 0:
-            return np.zeros((0, 3))
         return self._apply(s, lambda seg, u: seg._eval(u, order))
 
     def _derivatives(self, sa: Array) -> Array:
@@ -608,26 +614,9 @@ class CompositePath(CartesianPath):
 
     def _fill(self, sa: Array, out: Array) -> None:
         # each segment writes its rows of ``out`` in place (joining per-segment results
-        # copied all of them once more: 1 of 2 ms on the 17-segment waypoint path);
-        # the local parameters are clipped to each segment: no re-validation
-        if len(sa) == 0:
-            return
-        k = self.segment_index(sa)
-        if len(k) > 1 and not np.all(k[1:] >= k[:-1]):
-            order = np.argsort(k, kind="stable")     # as in ``_apply``
-            tmp = np.empty_like(out)
-            self._fill_runs(sa[order], k[order], tmp)
-            out[:, order] = tmp
-        else:
-            self._fill_runs(sa, k, out)
-
-    def _fill_runs(self, s: Array, k: Array, out: Array) -> None:
-        """``_fill`` of each run of equal, non-decreasing segment indices ``k``."""
-        cuts = np.flatnonzero(np.diff(k)) + 1
-        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(k)]])):
-            i = int(k[a])
-            seg = self.segments[i]
-            seg._fill(np.clip(s[a:b] - self.offsets[i], 0.0, seg.length), out[:, a:b])
+        # copied all of them once more: 1 of 2 ms on the 17-segment waypoint path)
+        self._write(sa, self.segment_index(sa), out,
+                    lambda seg, u, rows: seg._fill(u, rows))
 
     def evaluate(self, s: ArrayLike, order: int = 0, side: str = "right") -> Array:
         """Like ``path(s, order)`` but with the chosen one-sided limit at the joins."""
