@@ -3,12 +3,15 @@
 For each seed k = 0 … N−1 and each preset: n = 3 + k mod (M − 2) random reachable waypoints
 (M = ``--max-points``, default 10; the scaling with size up to 30 points is measured by
 ``bench_casadi_jerk.py`` and ``bench_toppra_ruckig.py``)
-(``delta_opt.tasks.random_waypoints``), blended with a 2 mm corner tolerance (``g2``), then
-planned by TOPP-RA, Ruckig (through the waypoints) and the CasADi jerk-limited planner.
+(``delta_opt.tasks.random_waypoints``), blended with a 2 mm corner tolerance (``--style``:
+``g2`` curvature-continuous blends, the default, or ``arc`` blends, where the jerk-limited
+planners must stop at every tangent point), then planned by TOPP-RA, Ruckig (through the
+waypoints) and the CasADi jerk-limited planner.
 Reports each planner's success rate and the number of *verified* limit violations among
 the successes (must be 0), with the planning time per task size.
 
     python benchmarks/bench_random.py --tasks 200          # writes results/random.json
+    python benchmarks/bench_random.py --tasks 100 --style arc --out results/random_arc.json
 """
 
 from __future__ import annotations
@@ -31,10 +34,10 @@ OUT = Path(__file__).parent / "results" / "random.json"
 
 
 def run(robot: DeltaRobot, k: int, max_points: int = 10,
-        planners: list[str] | None = None) -> list[dict]:
+        planners: list[str] | None = None, style: str = "g2") -> list[dict]:
     n = 3 + k % (max_points - 2)
-    pts = random_waypoints(robot, n, seed=k, style="g2")   # sets whose g2 blends fit
-    path = waypoint_path(pts, 0.002, "g2")
+    pts = random_waypoints(robot, n, seed=k, style=style)   # sets whose blends fit
+    path = waypoint_path(pts, 0.002, style)
     jp = path.joint_path(robot)
     rows = []
     for name, problem, kw, limited in (("toppra", jp, {}, ("velocity", "acceleration")),
@@ -44,7 +47,7 @@ def run(robot: DeltaRobot, k: int, max_points: int = 10,
                                         ("velocity", "acceleration", "jerk"))):
         if planners and name not in planners:
             continue
-        row = dict(robot=robot.name, seed=k, n=n, planner=name)
+        row = dict(robot=robot.name, seed=k, n=n, planner=name, style=style)
         t0 = time.perf_counter()
         try:
             traj = plan(name, problem, robot, **kw)
@@ -70,6 +73,8 @@ def main() -> None:
     ap.add_argument("--max-points", type=int, default=10)
     ap.add_argument("--resume", action="store_true",
                     help="keep the rows already in --out and continue with the next seed")
+    ap.add_argument("--style", choices=["g2", "arc"], default="g2",
+                    help="corner blends of the random paths (default g2)")
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--planner", action="append", choices=["toppra", "ruckig", "casadi-jerk"],
                     help="run only these planners; with --resume their rows in --out are "
@@ -79,6 +84,9 @@ def main() -> None:
     earlier: list[str] = []
     if args.resume and Path(args.out).exists():
         old = json.loads(Path(args.out).read_text())
+        if old.get("style", "g2") != args.style:
+            raise SystemExit(f"--resume: {args.out} holds {old.get('style', 'g2')} paths, "
+                             f"not --style {args.style}")
         rows = old["rows"]
         earlier = old.get("commands", [old["command"]] if "command" in old else [])
         if args.planner:
@@ -91,7 +99,7 @@ def main() -> None:
         for k in range(args.tasks):
             if k in done:
                 continue
-            rows.extend(run(robot, k, args.max_points, args.planner))
+            rows.extend(run(robot, k, args.max_points, args.planner, args.style))
             if k % 10 == 9:
                 print(f"{name}: {k + 1}/{args.tasks} tasks, {time.perf_counter() - t_start:.0f} s",
                       flush=True)
@@ -116,7 +124,7 @@ def main() -> None:
          f"--{k.replace('_', '-')} {v}")
         for k, v in vars(args).items() if v)
     doc = dict(date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-               machine=f"{platform.machine()}, {platform.python_version()}",
+               machine=f"{platform.machine()}, {platform.python_version()}", style=args.style,
                command=command, commands=earlier + [command], summary=summary, rows=rows)
     Path(args.out).write_text(json.dumps(doc, indent=1))
     for key, s in summary.items():

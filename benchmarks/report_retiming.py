@@ -143,26 +143,32 @@ def scaling(cj: dict[str, Any]) -> list[str]:
 
 
 def robustness(tr: dict[str, Any] | None) -> list[str]:
-    out = ["| planner | seed | irb360 | verified violations | non-finite samples |",
-           "|---|---|---|---|---|"]
-    docs = {p: _load(f"random_{p}.json") for p in ("seed", "irb360")}
+    # g2 blends (random_<preset>.json) and arc blends (random_arc_<preset>.json, where
+    # the jerk-limited planners stop at every tangent point)
+    runs = [(f"{p} g2", p, _load(f"random_{p}.json")) for p in ("seed", "irb360")]
+    runs += [(f"{p} arc", p, _load(f"random_arc_{p}.json")) for p in ("seed", "irb360")]
+    runs = [r for r in runs if r[2] is not None]
+    out = ["| planner | " + " | ".join(label for label, _, _ in runs)
+           + " | verified violations | non-finite samples |",
+           "|---|" + "---|" * len(runs) + "---|---|"]
     for planner, label in (("toppra", "TOPP-RA (v, a)"), ("ruckig", "Ruckig waypoints"),
                            ("casadi-jerk", "CasADi jerk-limited")):
         cells, viol, nonfin = [], 0, 0
-        for p, d in docs.items():
-            s = (d or {}).get("summary", {}).get(f"{p}/{planner}")
+        for _, p, d in runs:
+            s = d.get("summary", {}).get(f"{p}/{planner}")
             if s is None:
                 cells.append("—")
                 continue
             cells.append(f"{s['successes']}/{s['tasks']}")
             viol += s["verified_violations"]
             nonfin += s["non_finite"]
-        out.append(f"| {label} | {cells[0]} | {cells[1]} | {viol} | {nonfin} |")
-    for p, d in docs.items():
-        if d and "summary" in d:
+        out.append(f"| {label} | {' | '.join(cells)} | {viol} | {nonfin} |")
+    for run_label, _, d in runs:
+        if "summary" in d:
             for key, s in d["summary"].items():
                 for f in s["failures"]:
-                    out.append(f"\n- {key} seed {f[0]} ({f[1]} points): {f[2]}")
+                    out.append(f"\n- {run_label}, {key.split('/')[1]}: seed {f[0]} "
+                               f"({f[1]} points): {f[2]}")
     if tr is not None:
         r = tr["random"]
         out.append("")

@@ -228,6 +228,22 @@ def test_random_waypoint_paths(robot, seed):
     assert np.all(np.isfinite(traj(np.linspace(0, traj.duration, 101), 3)))
 
 
+@pytest.mark.parametrize("seed", [4, 5])
+def test_random_arc_blended_paths_stop_at_every_tangent_point(robot, seed):
+    """Arc blends: the curvature jumps at both ends of every arc, so the jerk-limited
+    timing comes to rest there (ṡ = 0), and is verified on the dense grid."""
+    pts = random_waypoints(robot, 4, seed=seed, style="arc")
+    jp = waypoint_path(pts, 0.002, "arc").joint_path(robot)
+    traj = plan_casadi_jerk(jp, robot, grid=60)
+    rep = traj.verify(robot)
+    assert rep.ok, rep.violations
+    stops = np.asarray(traj.info["stops"])
+    assert len(stops) == 2 + 2 * (len(pts) - 2)          # the ends, two per corner arc
+    t_stop = np.interp(stops, traj.law(traj.law.breakpoints), traj.law.breakpoints)
+    assert np.abs(traj.law(t_stop, 1)).max() <= 1e-9 * jp.length / traj.duration
+    assert np.allclose(robot.fk(traj(traj.duration)), pts[-1], atol=1e-9)
+
+
 def test_regression_irb360_g2_coarse_grid(robot):
     """IPOPT ended in Infeasible_Problem_Detected here from the TOPP-RA guess (grid 40);
     the planner now retries with the other barrier strategy."""
