@@ -42,11 +42,15 @@ iteration at N = 320 (21 instead of 26 rows per interval).  The anchor positions
 parameters too, so the planner can move one onto the spot where the certification found
 a violation.
 
-Construction: the constraints of ONE interval are an SX function, mapped over the N
-intervals (``Function.map``), so building the NLP with its exact derivatives costs about
-the same for every N and only the evaluation grows, linearly.  Path, robot, anchors,
-scales, limits and the per-interval limit factors enter as parameters and bounds, so
-one solver serves every path with the same grid size (cached here).
+Construction: the constraints of ONE interval are an SX function, and so are their
+exact Jacobian and the upper triangle of their Lagrangian Hessian with respect to that
+interval's 7 + m variables; all three are mapped over the N intervals
+(``Function.map``), and constant sparse matrices place the blocks in the global
+Jacobian and Hessian, which IPOPT gets as the ``jac_g`` and ``hess_lag`` functions
+(:func:`_build`).  So deriving the NLP costs the same for every N, and only the
+evaluation grows, linearly.  Path, robot, anchors, scales, limits and the per-interval
+limit factors enter as parameters and bounds, so one solver serves every path with the
+same grid size (cached here).
 """
 
 from __future__ import annotations
@@ -66,7 +70,6 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
-    "expand": True,
     "ipopt.linear_solver": "mumps",
     "ipopt.tol": 1e-8,
     "ipopt.acceptable_tol": 1e-6,
@@ -203,8 +206,8 @@ class Layout:
 _CACHE: dict[Any, tuple[Any, Layout]] = {}
 #: solvers kept, least recently used dropped first.  A doubling uses a cold and a warm
 #: solver per grid size, and bench_random's 3-10-point tasks start on 40-112 intervals
-#: and double up to 640-1792: with 24 kept and the oldest dropped, tasks kept rebuilding
-#: the small grids every task needs (1-7 s each)
+#: and double up to 640-1792: 48 keep the grids every task needs (a build takes
+#: 0.02-0.15 s; measured ~27 MB of peak memory for building one at N = 640)
 _CACHE_MAX = 48
 
 
@@ -228,7 +231,7 @@ def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
         s, lay = _CACHE[key] = _CACHE.pop(key)      # now the most recently used
         return s, lay, False
     solver, lay = _build(N, m, opts, regularisation)
-    if len(_CACHE) >= _CACHE_MAX:  # keep memory bounded (an expanded N = 640 NLP is ~10 MB)
+    if len(_CACHE) >= _CACHE_MAX:  # keep memory bounded
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (solver, lay)
     return solver, lay, True
@@ -290,22 +293,105 @@ def _interval_function(m: int) -> Any:
     return ca.Function("interval", [wk, pk, pg], [ca.vertcat(*g)])
 
 
-def _build(N: int, m: int, opts: dict[str, Any], regularisation: float) -> tuple[Any, Layout]:
+def _variable_index(N: int, m: int) -> Array:
+    """(7 + m, N): position in x of each variable of interval k's vector
+    w_k = (h, u, w, v_k, a_k, v_{k+1}, a_{k+1}, φ_1 … φ_m) (see :class:`Layout`)."""
+    k = np.arange(N)
+    rows = [k, N + k, 2 * N + k, 3 * N + k, 4 * N + 1 + k, 3 * N + 1 + k, 4 * N + 2 + k]
+    rows += [5 * N + 2 + i * N + k for i in range(m)]
+    return np.array(rows)
+
+
+def _assembly(N: int, m: int, jac_sp: Any, hess_sp: Any) -> tuple[Any, Array, Any, Any]:
+    """How the N interval blocks make the global derivatives.
+
+    ``jac_sp``, ``hess_sp``: sparsity of one interval's Jacobian ∂g_k/∂w_k and of the
+    upper triangle of its Lagrangian Hessian.  Returns (sparsity of the Jacobian of g,
+    the permutation that puts the stacked block nonzeros (interval after interval) in
+    its order, sparsity of the upper-triangular Hessian, the constant 0/1 matrix that
+    sums the stacked Hessian block nonzeros into its nonzeros: the v and a of a node
+    belong to the two intervals next to it)."""
     import casadi as ca
 
     lay = Layout(N=N, m=m)
-    F = _interval_function(m).map(N, "serial")
+    idx = _variable_index(N, m)
+    k = np.arange(N)
+    jr, jc = (np.asarray(v) for v in jac_sp.get_triplet())
+    R = (k[None, :] * lay.ng + jr[:, None]).ravel(order="F")   # each row in one block only
+    C = idx[jc].ravel(order="F")
+    order = np.lexsort((R, C))                                 # column-major
+    jac = ca.Sparsity.triplet(lay.ng * N, lay.nx, R[order].tolist(), C[order].tolist())
+    hr, hc = (np.asarray(v) for v in hess_sp.get_triplet())
+    GR, GC = idx[hr].ravel(order="F"), idx[hc].ravel(order="F")
+    key = np.maximum(GR, GC) * lay.nx + np.minimum(GR, GC)   # (column, row) of the triu
+    uniq, inv = np.unique(key, return_inverse=True)
+    hess = ca.Sparsity.triplet(lay.nx, lay.nx, (uniq % lay.nx).tolist(),
+                               (uniq // lay.nx).tolist())
+    add = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), inv.tolist(),
+                                    list(range(len(key)))), 1.0)
+    return jac, order, hess, add
+
+
+def _build(N: int, m: int, opts: dict[str, Any], regularisation: float) -> tuple[Any, Layout]:
+    """The IPOPT solver of the NLP on N intervals.
+
+    g is ONE interval's SX function mapped over the intervals, and so are its exact
+    Jacobian and the upper triangle of its Lagrangian Hessian (SX, derived once per
+    interval, not over the whole NLP); constant sparse matrices place their nonzeros
+    in the global Jacobian and Hessian (:func:`_assembly`), which IPOPT gets as the
+    ``jac_g`` and ``hess_lag`` functions.  Measured against deriving the whole NLP
+    expanded to SX (the construction before): the same iterates (the same durations to
+    1e-10 s and the same iteration counts on the eight benchmark paths), builds of
+    0.02-0.14 s instead of 0.3-6.9 s at N = 80-1792, 41 % less time in function
+    evaluations at N = 896 (IPOPT's timing statistics, seed ``waypoints`` arc path),
+    and 0.92-1.05x the planning time of a warm plan (median 0.96; both versions in one
+    process, alternated, five runs each, on the eight paths at their converged grids).
+    """
+    import casadi as ca
+
+    lay = Layout(N=N, m=m)
+    Fk = _interval_function(m)
+    wk = ca.SX.sym("w", 7 + m)
+    pk = ca.SX.sym("p", lay.npk)
+    pg = ca.SX.sym("pg", 13)
+    lk = ca.SX.sym("lam", lay.ng)
+    gk = Fk(wk, pk, pg)
+    Jk = ca.jacobian(gk, wk)
+    Hk = ca.triu(ca.hessian(ca.dot(lk, gk), wk)[0])
+    jac_sp, order, hess_sp, add = _assembly(N, m, Jk.sparsity(), Hk.sparsity())
+    Jf = ca.Function("interval_jac", [wk, pk, pg], [ca.vertcat(*Jk.nonzeros())])
+    Hf = ca.Function("interval_hess", [wk, pk, pg, lk], [ca.vertcat(*Hk.nonzeros())])
+
     x = ca.MX.sym("x", lay.nx)
     p = ca.MX.sym("p", lay.npk * N + 13)
-    h, u, w = x[:N], x[N:2 * N], x[2 * N:3 * N]
-    v, a = x[3 * N:4 * N + 1], x[4 * N + 1:5 * N + 2]
-    rows = [h.T, u.T, w.T, v[:N].T, a[:N].T, v[1:].T, a[1:].T]
-    phi = x[5 * N + 2:]
-    rows += [phi[i * N:(i + 1) * N].T for i in range(m)]
-    G = F(ca.vertcat(*rows), ca.reshape(p[:lay.npk * N], lay.npk, N), p[lay.npk * N:])
-    f = ca.sum1(h) / N
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", lay.ng * N)
+    W = ca.vertcat(*[x[i.tolist()].T for i in _variable_index(N, m)])   # (7 + m, N)
+    P = ca.reshape(p[:lay.npk * N], lay.npk, N)
+    PG = p[lay.npk * N:]
+    g = ca.vec(Fk.map(N, "serial")(W, P, PG))
+    jac = ca.sparsity_cast(ca.vec(Jf.map(N, "serial")(W, P, PG))[order.tolist()], jac_sp)
+    hess = ca.sparsity_cast(
+        ca.mtimes(add, ca.vec(Hf.map(N, "serial")(W, P, PG, ca.reshape(lam_g, lay.ng, N)))),
+        hess_sp)
+    f = ca.sum1(x[:N]) / N
     if regularisation > 0:
-        f = f + regularisation * (ca.sumsqr(u[1:] - u[:-1] - w[:-1]) + ca.sumsqr(w)) / N
-    nlp = {"x": x, "p": p, "f": f, "g": ca.vec(G)}
-    solver = ca.nlpsol("casadi_jerk", "ipopt", nlp, opts)
+        f = f + _regularisation(x, N, regularisation)
+        # a quadratic: its Hessian is a constant matrix, times IPOPT's objective factor
+        xs = ca.SX.sym("x", lay.nx)
+        Hr = ca.triu(ca.hessian(_regularisation(xs, N, regularisation), xs)[0])
+        hess = hess + lam_f * ca.MX(ca.evalf(Hr))
+    jac_g = ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
+    hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
+                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    o = dict(opts)
+    o.update(jac_g=jac_g, hess_lag=hess_lag)
+    solver = ca.nlpsol("casadi_jerk", "ipopt", {"x": x, "p": p, "f": f, "g": g}, o)
     return solver, lay
+
+
+def _regularisation(x: Any, N: int, regularisation: float) -> Any:
+    """The jerk-smoothness term of the objective (of the scaled u, w), SX or MX."""
+    import casadi as ca
+    u, w = x[N:2 * N], x[2 * N:3 * N]
+    return regularisation * (ca.sumsqr(u[1:] - u[:-1] - w[:-1]) + ca.sumsqr(w)) / N

@@ -84,13 +84,13 @@ re-solve starts inside its new bounds.
 
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
 duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exact Hessian
-(the NLP is expanded to SX: 10x faster Hessians than the mapped MX graph), tol 1e-8,
+(derived per interval and mapped, see :mod:`._casadi_nlp`), tol 1e-8,
 "monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  Every
 interval's duration is bounded below by half the time the velocity limit allows for it
 (:func:`_duration_floor`, inactive at a certified optimum), which keeps a cold solve from
 collapsing an interval.  The NLP depends only on N (path, limits and bounds are
 parameters), so it is built once per grid size and cached: ``info["build_time"]`` is 0
-on a cached call.
+on a cached call (a build takes 0.02-0.15 s for N = 80-1792).
 
 References
 ----------
@@ -377,8 +377,8 @@ def _grid_size(n: int) -> int:
     grid's sizes: 40, 48, 56, 64, 80, 96, …, at most 25 % above n).
 
     The NLP depends only on the grid size and is cached by it; doubling stays on the
-    ladder, so paths with different numbers of pieces share solvers (measured:
-    building one costs 1-7 s at N = 80-816, as much as solving on it).
+    ladder, so paths with different numbers of pieces share solvers (a build costs
+    0.02-0.15 s at N = 80-1792; 0.3-7 s when the whole NLP was derived in SX).
     """
     if n <= 8:
         return n
