@@ -546,3 +546,38 @@ def test_stalled_doubling_resolves_the_coarser_grid_from_the_finer_optimum(
     plain = plan_casadi_jerk(g2, robot, initial_grid=40, max_grid=160)
     assert plain.info["convergence"]["resolved"] == []
     assert abs(plain.duration - traj.duration) / plain.duration < 0.005
+
+
+@pytest.mark.parametrize("regularisation", [0.0, 0.3])
+def test_assembled_derivatives_equal_those_of_the_whole_nlp(regularisation):
+    """The Jacobian and Lagrangian Hessian that IPOPT gets, assembled from one interval's
+    derivative blocks, equal CasADi's derivatives of the whole NLP (at random x, p, λ;
+    the node variables v, a shared by two intervals included)."""
+    import casadi as ca
+
+    from delta_opt.planners import _casadi_nlp as nlp
+    N, m = 4, 1
+    solver, lay = nlp._build(N, m, dict(nlp.DEFAULT_IPOPT), regularisation)
+    jac_g, hess_l = solver.get_function("nlp_jac_g"), solver.get_function("nlp_hess_l")
+    # the whole NLP, written out interval by interval, differentiated by CasADi
+    x, p = ca.SX.sym("x", lay.nx), ca.SX.sym("p", lay.npk * N + 13)
+    F = nlp._interval_function(m)
+    idx = nlp._variable_index(N, m)
+    g = ca.vertcat(*[F(x[idx[:, k].tolist()], p[k * lay.npk:(k + 1) * lay.npk],
+                       p[lay.npk * N:]) for k in range(N)])
+    f = ca.sum1(x[:N]) / N + (nlp._regularisation(x, N, regularisation)
+                              if regularisation else 0)
+    lf, lg = ca.SX.sym("lf"), ca.SX.sym("lg", lay.ng * N)
+    ref = ca.Function("ref", [x, p, lf, lg], [ca.jacobian(g, x),
+                                              ca.triu(ca.hessian(lf * f + ca.dot(lg, g), x)[0])])
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        xv, pv = rng.uniform(0.2, 1.5, lay.nx), rng.uniform(-1.0, 1.0, lay.npk * N + 13)
+        lfv, lgv = rng.uniform(0.5, 2.0), rng.normal(size=lay.ng * N)
+        J_ref, H_ref = (np.asarray(ca.DM(v)) for v in ref(xv, pv, lfv, lgv))
+        J = np.asarray(ca.DM(jac_g(xv, pv)[1]))
+        H = np.asarray(ca.DM(hess_l(xv, pv, lfv, lgv)))
+        np.testing.assert_allclose(J, J_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(H, H_ref, rtol=1e-12, atol=1e-12)
+    v1 = int(lay.split(np.arange(lay.nx))[3][1])      # ṡ at node 1: intervals 0 and 1
+    assert np.count_nonzero(H_ref[v1]) > 1
