@@ -295,11 +295,10 @@ def _interval_function(m: int) -> Any:
 
 def _variable_index(N: int, m: int) -> Array:
     """(7 + m, N): position in x of each variable of interval k's vector
-    w_k = (h, u, w, v_k, a_k, v_{k+1}, a_{k+1}, φ_1 … φ_m) (see :class:`Layout`)."""
-    k = np.arange(N)
-    rows = [k, N + k, 2 * N + k, 3 * N + k, 4 * N + 1 + k, 3 * N + 1 + k, 4 * N + 2 + k]
-    rows += [5 * N + 2 + i * N + k for i in range(m)]
-    return np.array(rows)
+    w_k = (h, u, w, v_k, a_k, v_{k+1}, a_{k+1}, φ_1 … φ_m), from :meth:`Layout.split`."""
+    lay = Layout(N=N, m=m)
+    h, u, w, v, a, phi = lay.split(np.arange(lay.nx))
+    return np.vstack([h, u, w, v[:-1], a[:-1], v[1:], a[1:], phi])
 
 
 def _assembly(N: int, m: int, jac_sp: Any, hess_sp: Any) -> tuple[Any, Array, Any, Any]:
