@@ -74,10 +74,13 @@ class _Curve(ABC):
     def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
         """The derivatives 0 … ``order`` (1, 2 or 3) at once, shape (order + 1, N, 3).
 
-        All four by default; a lower ``order`` is cheaper where the curve can skip the
-        higher ones (IK jets of a Cartesian path), else the same values sliced."""
+        All four by default; a lower ``order`` is cheaper where the curve's ``_fill``
+        skips the higher ones (lines, arcs, composites; IK jets of a Cartesian path),
+        else the same values sliced."""
         sa, _ = _param(s, self.length)
-        return self._derivatives(sa)[:_jet_order(order) + 1]
+        out = np.empty((_jet_order(order) + 1, len(sa), 3))
+        self._fill(sa, out)
+        return out
 
     def _derivatives(self, sa: Array) -> Array:
         """``derivatives`` of a validated 1-D ``sa`` (overridden where cheaper)."""

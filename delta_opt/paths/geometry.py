@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validate as V
 from ..errors import ValidationError
-from .base import Array, CartesianPath, _jet_order, _param
+from .base import Array, CartesianPath, _param
 
 __all__ = ["G2_ROUND", "G2_SPEC", "Arc", "Circle", "CompositePath", "Line",
            "QuinticBezierBlend"]
@@ -603,12 +603,6 @@ class CompositePath(CartesianPath):
 
     def _derivatives(self, sa: Array) -> Array:
         out = np.empty((4, len(sa), 3))
-        self._fill(sa, out)
-        return out
-
-    def derivatives(self, s: ArrayLike, order: int = 3) -> Array:
-        sa, _ = _param(s, self.length)
-        out = np.empty((_jet_order(order) + 1, len(sa), 3))
         self._fill(sa, out)
         return out
 
