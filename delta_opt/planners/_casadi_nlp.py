@@ -55,6 +55,7 @@ same grid size (cached here).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -151,6 +152,17 @@ class Layout:
         m = self.m
         return 3 + m + 3 * (m + 1) + m + 3 * (m + 2) + m
 
+    def row_groups(self) -> Array:
+        """(ng,) the limit each row of an interval belongs to, in the order of
+        :func:`_interval_function`: −1 an equation, 0 velocity, 1-3 acceleration of
+        joint 1-3, 4-6 jerk of joint 1-3, 7 ṡ ≥ 0 at an anchor."""
+        m = self.m
+        out = [-1] * (3 + m)
+        for i in range(m + 1):
+            out += ([0] if i > 0 else []) + [1, 2, 3]
+        out += [4, 5, 6] * (m + 2) + [7] * m
+        return np.array(out)
+
     @property
     def npk(self) -> int:
         """Parameters per interval: Δs, ξ_1..ξ_m, jets at the m + 2 anchors."""
@@ -213,10 +225,14 @@ _CACHE_MAX = 48
 
 def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
                regularisation: float, warm: bool = False,
-               fallback: bool = False) -> tuple[Any, Layout, bool]:
+               fallback: bool = False, keep: Array | None = None) -> tuple[Any, Layout, bool]:
     """The cached IPOPT solver for N intervals and m interior anchors (built on first use):
     the cold-start one, the ``warm`` re-solve one, or the ``fallback`` one (adaptive μ,
     for a retry after a failed cold start).
+
+    ``keep``: boolean (N, ng) mask of the constraint rows the NLP has (None: all); the
+    equality rows must be kept.  The solver then sees g[keep] only (its λ_g, lbg and
+    ubg have that length too).
 
     Returns ``(solver, layout, built_now)``.
     """
@@ -226,11 +242,13 @@ def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
     if fallback:
         opts["ipopt.mu_strategy"] = "adaptive"
     opts.update(ipopt_options or {})
-    key = (N, m, tuple(sorted((k, repr(v)) for k, v in opts.items())), regularisation)
+    mask = None if keep is None or bool(np.all(keep)) else np.asarray(keep, dtype=bool)
+    key = (N, m, tuple(sorted((k, repr(v)) for k, v in opts.items())), regularisation,
+           None if mask is None else np.packbits(mask).tobytes())
     if key in _CACHE:
         s, lay = _CACHE[key] = _CACHE.pop(key)      # now the most recently used
         return s, lay, False
-    solver, lay = _build(N, m, opts, regularisation)
+    solver, lay = _build(N, m, opts, regularisation, mask)
     if len(_CACHE) >= _CACHE_MAX:  # keep memory bounded
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (solver, lay)
@@ -331,7 +349,54 @@ def _assembly(N: int, m: int, jac_sp: Any, hess_sp: Any) -> tuple[Any, Array, An
     return jac, order, hess, add
 
 
-def _build(N: int, m: int, opts: dict[str, Any], regularisation: float) -> tuple[Any, Layout]:
+@functools.lru_cache(maxsize=4)
+def _interval_derivatives(m: int) -> tuple[Any, Any, Any, Any, Any]:
+    """One interval's g, the nonzeros of its Jacobian and of the upper triangle of its
+    Lagrangian Hessian (SX functions), and the two sparsities."""
+    import casadi as ca
+    lay = Layout(N=1, m=m)
+    Fk = _interval_function(m)
+    wk = ca.SX.sym("w", 7 + m)
+    pk = ca.SX.sym("p", lay.npk)
+    pg = ca.SX.sym("pg", 13)
+    lk = ca.SX.sym("lam", lay.ng)
+    gk = Fk(wk, pk, pg)
+    Jk = ca.jacobian(gk, wk)
+    Hk = ca.triu(ca.hessian(ca.dot(lk, gk), wk)[0])
+    Jf = ca.Function("interval_jac", [wk, pk, pg], [ca.vertcat(*Jk.nonzeros())])
+    Hf = ca.Function("interval_hess", [wk, pk, pg, lk], [ca.vertcat(*Hk.nonzeros())])
+    return Fk, Jf, Hf, Jk.sparsity(), Hk.sparsity()
+
+
+@functools.lru_cache(maxsize=8)
+def _assembly_cached(N: int, m: int) -> tuple[Any, Array, Any, Any]:
+    """:func:`_assembly` of N intervals (kept for the NLPs of other row masks)."""
+    _, _, _, jac_sp, hess_sp = _interval_derivatives(m)
+    return _assembly(N, m, jac_sp, hess_sp)
+
+
+@functools.lru_cache(maxsize=8)
+def _graph(N: int, m: int) -> tuple[Any, ...]:
+    """The MX graph of all rows of the NLP on N intervals: symbols x, p, λ_g, the
+    expressions g and its Jacobian, the interval Hessian function and the mapped
+    arguments W, P, PG (shared by the NLPs of every row mask)."""
+    import casadi as ca
+    lay = Layout(N=N, m=m)
+    Fk, Jf, Hf, _, _ = _interval_derivatives(m)
+    jac_sp, order, _, _ = _assembly_cached(N, m)
+    x = ca.MX.sym("x", lay.nx)
+    p = ca.MX.sym("p", lay.npk * N + 13)
+    lam_g = ca.MX.sym("lam_g", lay.ng * N)
+    W = ca.vertcat(*[x[i.tolist()].T for i in _variable_index(N, m)])   # (7 + m, N)
+    P = ca.reshape(p[:lay.npk * N], lay.npk, N)
+    PG = p[lay.npk * N:]
+    g = ca.vec(Fk.map(N, "serial")(W, P, PG))
+    jac = ca.sparsity_cast(ca.vec(Jf.map(N, "serial")(W, P, PG))[order.tolist()], jac_sp)
+    return x, p, lam_g, g, jac, Hf, W, P, PG
+
+
+def _build(N: int, m: int, opts: dict[str, Any], regularisation: float,
+           keep: Array | None = None) -> tuple[Any, Layout]:
     """The IPOPT solver of the NLP on N intervals.
 
     g is ONE interval's SX function mapped over the intervals, and so are its exact
@@ -349,29 +414,20 @@ def _build(N: int, m: int, opts: dict[str, Any], regularisation: float) -> tuple
     import casadi as ca
 
     lay = Layout(N=N, m=m)
-    Fk = _interval_function(m)
-    wk = ca.SX.sym("w", 7 + m)
-    pk = ca.SX.sym("p", lay.npk)
-    pg = ca.SX.sym("pg", 13)
-    lk = ca.SX.sym("lam", lay.ng)
-    gk = Fk(wk, pk, pg)
-    Jk = ca.jacobian(gk, wk)
-    Hk = ca.triu(ca.hessian(ca.dot(lk, gk), wk)[0])
-    jac_sp, order, hess_sp, add = _assembly(N, m, Jk.sparsity(), Hk.sparsity())
-    Jf = ca.Function("interval_jac", [wk, pk, pg], [ca.vertcat(*Jk.nonzeros())])
-    Hf = ca.Function("interval_hess", [wk, pk, pg, lk], [ca.vertcat(*Hk.nonzeros())])
-
-    x = ca.MX.sym("x", lay.nx)
-    p = ca.MX.sym("p", lay.npk * N + 13)
+    x, p, lam_g, g, jac, Hf, W, P, PG = _graph(N, m)
+    lam_all = lam_g
+    if keep is not None:
+        sel = np.flatnonzero(np.ravel(keep))
+        g, jac = g[sel.tolist()], jac[sel.tolist(), :]
+        lam_g = ca.MX.sym("lam_g", len(sel))
+        # the dropped rows' multipliers are 0: λ of all rows = (0/1 scatter) λ of the kept
+        scatter = ca.DM(ca.Sparsity.triplet(lay.ng * N, len(sel), sel.tolist(),
+                                            list(range(len(sel)))), 1.0)
+        lam_all = ca.mtimes(scatter, lam_g)
+    _, _, hess_sp, add = _assembly_cached(N, m)
     lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", lay.ng * N)
-    W = ca.vertcat(*[x[i.tolist()].T for i in _variable_index(N, m)])   # (7 + m, N)
-    P = ca.reshape(p[:lay.npk * N], lay.npk, N)
-    PG = p[lay.npk * N:]
-    g = ca.vec(Fk.map(N, "serial")(W, P, PG))
-    jac = ca.sparsity_cast(ca.vec(Jf.map(N, "serial")(W, P, PG))[order.tolist()], jac_sp)
     hess = ca.sparsity_cast(
-        ca.mtimes(add, ca.vec(Hf.map(N, "serial")(W, P, PG, ca.reshape(lam_g, lay.ng, N)))),
+        ca.mtimes(add, ca.vec(Hf.map(N, "serial")(W, P, PG, ca.reshape(lam_all, lay.ng, N)))),
         hess_sp)
     f = ca.sum1(x[:N]) / N
     if regularisation > 0:
@@ -387,6 +443,21 @@ def _build(N: int, m: int, opts: dict[str, Any], regularisation: float) -> tuple
     o.update(jac_g=jac_g, hess_lag=hess_lag)
     solver = ca.nlpsol("casadi_jerk", "ipopt", {"x": x, "p": p, "f": f, "g": g}, o)
     return solver, lay
+
+
+_G_CACHE: dict[tuple[int, int], Any] = {}
+
+
+def g_function(N: int, m: int) -> Any:
+    """All constraint rows g(x, p), (N * ng,) interval-major, as a cached CasADi function
+    (to check the rows an NLP built with a ``keep`` mask leaves out)."""
+    if (N, m) not in _G_CACHE:
+        import casadi as ca
+        x, p, _, g, *_ = _graph(N, m)
+        if len(_G_CACHE) >= _CACHE_MAX:
+            _G_CACHE.pop(next(iter(_G_CACHE)))
+        _G_CACHE[(N, m)] = ca.Function("g_all", [x, p], [g])
+    return _G_CACHE[(N, m)]
 
 
 def _regularisation(x: Any, N: int, regularisation: float) -> Any:

@@ -280,6 +280,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     converged = grid is not None
     change = math.nan
     duals = None
+    rows = None
     if grid is not None and grid >= 4 * _PRESOLVE_MIN:
         # a fine grid from the TOPP-RA guess needs many IPOPT iterations (measured: 119 at
         # N = 640 on the g2 Adept path); from the optimum of a 4x coarser grid, few
@@ -290,6 +291,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                                curvature=curvature)
             prof = Profile.from_law(warm.law)
             duals = warm._duals  # type: ignore[attr-defined]
+            rows = getattr(warm, "_rows", None)
             warm_info["presolve_grid"] = coarse
             warm_info["presolve_iterations"] = warm.info.get("iterations", 0)
             warm_info["presolve_fallback"] = any("fallback_after" in sv
@@ -301,7 +303,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         try:
             traj = _solve_grid(path, robot, limits, pieces, stop_s, n, prof, check_points,
                                opts, regularisation, max_certify, duals=duals, errors=errors,
-                               curvature=curvature)
+                               curvature=curvature, rows=rows)
         except SolverError as exc:
             best = exc.best
             if (grid is not None or exc.status != "not_certified" or n == grids[-1]
@@ -315,6 +317,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             prev, errors = None, None
             prof = Profile.from_law(best.law)
             duals = best._duals  # type: ignore[attr-defined]
+            rows = getattr(best, "_rows", None)
             continue
         history.append((n, traj.duration))
         if prev is not None:
@@ -344,6 +347,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         result = traj
         prof = Profile.from_law(traj.law)
         duals = traj._duals  # type: ignore[attr-defined]
+        rows = getattr(traj, "_rows", None)
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged,
@@ -605,7 +609,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 regularisation: float, max_certify: int, certify: bool = True,
                 duals: tuple[Array, Array, Array] | None = None,
                 errors: Array | None = None,
-                curvature: tuple[Array, Array] | None = None) -> PathTrajectory:
+                curvature: tuple[Array, Array] | None = None,
+                rows: tuple[Array, Array] | None = None) -> PathTrajectory:
     """One grid: place nodes (``errors``, ``curvature``: see :func:`_place_nodes`), solve,
     certify on the dense grid, tighten where violated and re-solve from the previous
     optimum, until certified (``certify=False``: the first optimum, uncertified, as a
@@ -614,7 +619,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     ``duals`` = (nodes, λ_x, λ_g) of the optimum on another grid: its multipliers,
     carried over to this grid by :func:`_map_duals`, start the first solve from the
     warm-start solver (adaptive μ from 1e-6) instead of a cold barrier start.  The
-    optimum is attached to the result as ``traj._duals`` for the next grid."""
+    optimum is attached to the result as ``traj._duals`` for the next grid.
+
+    ``rows`` = (nodes, closeness) of the optimum on another grid (``traj._rows``): the
+    NLP then has only the limit rows that may become active (:func:`_keep_rows`); the
+    rows left out are checked at every optimum and put back where they are broken."""
     nodes = _place_nodes(path, pieces, N, prof, errors, curvature)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
     h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
@@ -634,9 +643,12 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
                    max(np.abs(u0).max(), 1e-12)])
 
-    tb = time.perf_counter()
-    solver, lay, built = nlp.get_solver(N, m, opts, regularisation)
-    build_time = time.perf_counter() - tb if built else 0.0
+    lay = nlp.Layout(N=N, m=m)
+    keep = _keep_rows(lay, rows, nodes, v0)
+    solver = None                  # the cold-start solver, built when first needed
+    build_time = 0.0
+    sel = np.flatnonzero(keep)
+    left_out = keep.size - len(sel)
 
     inf = np.inf
     hmin = np.maximum(_duration_floor(lay, jets, limits, ds) / sc[0], 1e-6)
@@ -670,15 +682,20 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         ub = ubx.copy()
         ub[3 * N:4 * N + 1] = np.minimum(ubx[3 * N:4 * N + 1], vmax)
         args: dict[str, Any] = {"x0": np.minimum(x, ub), "p": p, "lbx": lbx, "ubx": ub,
-                                "lbg": lbg, "ubg": ubg}
+                                "lbg": lbg[sel], "ubg": ubg[sel]}
+        if lam is None and solver is None:
+            tb = time.perf_counter()
+            solver, _, built = nlp.get_solver(N, m, opts, regularisation, keep=keep)
+            build_time += time.perf_counter() - tb if built else 0.0
         slv = solver
         if lam is not None:
             if warm_solver is None:
                 tb = time.perf_counter()
-                warm_solver, _, built = nlp.get_solver(N, m, opts, regularisation, warm=True)
+                warm_solver, _, built = nlp.get_solver(N, m, opts, regularisation, warm=True,
+                                                       keep=keep)
                 build_time += time.perf_counter() - tb if built else 0.0
             slv = warm_solver
-            args.update(lam_x0=lam[0], lam_g0=lam[1])
+            args.update(lam_x0=lam[0], lam_g0=lam[1][sel])
         x_start = x
         sol, status, it, dt = _run(slv, args)
         iterations += it
@@ -690,7 +707,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             # Adept path, grid 40, from the TOPP-RA guess): retry once from the same
             # start with the other barrier strategy and no multipliers
             tb = time.perf_counter()
-            alt, _, built = nlp.get_solver(N, m, opts, regularisation, fallback=True)
+            alt, _, built = nlp.get_solver(N, m, opts, regularisation, fallback=True,
+                                           keep=keep)
             build_time += time.perf_counter() - tb if built else 0.0
             args.update(x0=x_start)
             args.pop("lam_x0", None)
@@ -705,13 +723,35 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                                   f"first attempt: {status})", status=status2,
                                   best=_try_traj(path, nodes, x, sc, lay))
             status = status2
+        lam_g = np.zeros(keep.size)
+        lam_g[sel] = np.asarray(sol["lam_g"]).ravel()
+        g_all = (np.asarray(sol["g"]).ravel() if not left_out
+                 else np.asarray(nlp.g_function(N, m)(x, p)).ravel())
+        if left_out:
+            # a row left out that the optimum breaks: put the rows of its limit back
+            # around it (±2 intervals) and solve again from here
+            tol = 1e-9
+            broken = ((g_all < lbg - tol) | (g_all > ubg + tol)).reshape(N, lay.ng)
+            broken &= ~keep.reshape(N, lay.ng)
+            if broken.any():
+                keep = _widen(lay, keep, broken)
+                sel = np.flatnonzero(keep)
+                left_out = keep.size - len(sel)
+                solver = warm_solver = None
+                solves[-1]["rows_added"] = int(broken.sum())
+                lam = (np.asarray(sol["lam_x"]).ravel(), lam_g)
+                rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
+                                     lay.split(x)[5], factors)
+                x = _stretched(x, sc, lay, rho)
+                continue
         traj = _trajectory(path, nodes, x, sc, lay)
         traj._duals = (nodes, np.asarray(sol["lam_x"]).ravel(),  # type: ignore[attr-defined]
-                       np.asarray(sol["lam_g"]).ravel())
+                       lam_g)
+        traj._rows = (nodes, _closeness(lay, g_all))  # type: ignore[attr-defined]
         if not certify:
             traj.info.update({"iterations": iterations, "solves": solves})
             return traj
-        if rnd == 1:
+        if math.isnan(relaxed):
             # the limits at the check points only (factors 1 − _MARGIN): a relaxation
             # of the dense-grid limits on this grid, whose duration bounds the certified
             # timings near this optimum from below
@@ -726,7 +766,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                     "method": "casadi-jerk", "status": status, "iterations": iterations,
                     "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
                     "solves": solves, "build_time": build_time, "verify": rep.worst,
-                    "nodes": nodes.tolist(),
+                    "nodes": nodes.tolist(), "rows_left_out": left_out,
                     "relaxation_gap": traj.duration / relaxed - 1.0})
                 return traj
             if rep.joint_margin < 0:   # a property of the path, not of the timing
@@ -741,7 +781,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         hit = r > _TARGET
         factors[hit] *= (_AIM / r[hit]) ** gam[hit]
         gam[hit] *= 2.0
-        lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        lam = (np.asarray(sol["lam_x"]).ravel(), lam_g)
         # the tightened rows make the optimum infeasible (by the excess r − 1 at the spot),
         # and IPOPT warm-started outside its bounds went into restoration (seed waypoints
         # arc path: 18 iterations, 10 of them restoration).  Slowed down uniformly to fit
@@ -753,6 +793,55 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     raise SolverError(f"limits still exceeded between check points after {max_certify} "
                       f"certify rounds on grid {N} (worst ratio {r.max():.6f})",
                       status="not_certified", best=traj)
+
+
+#: a limit row is left out of a grid's NLP where the optimum of the grid it is started
+#: from stays below this fraction of the limit (worst over the row's interval and its
+#: two neighbours, over every point of the interval)
+_KEEP_RATIO = 0.75
+
+
+def _closeness(lay: nlp.Layout, g: Array) -> Array:
+    """(N, 7) worst |row| / limit of each limit (velocity, acceleration and jerk of each
+    joint) over the rows of every interval, from all rows g (N * ng,)."""
+    G = np.abs(g.reshape(lay.N, lay.ng))
+    grp = lay.row_groups()
+    return np.stack([G[:, grp == i].max(axis=1) if np.any(grp == i)
+                     else np.zeros(lay.N) for i in range(7)], axis=1)
+
+
+def _keep_rows(lay: nlp.Layout, rows: tuple[Array, Array] | None, nodes: Array,
+               v0: Array) -> Array:
+    """The constraint rows of this grid's NLP, (N * ng,) boolean: all without ``rows``;
+    else every equation, the limit rows of an interval whose limit came within
+    ``_KEEP_RATIO`` on the other grid (interval containing the midpoint, and its
+    neighbours), and ṡ ≥ 0 at the anchors of intervals that start or end slower than
+    a tenth of the peak speed of the start ``v0``."""
+    N, grp = lay.N, lay.row_groups()
+    if rows is None:
+        return np.ones(N * lay.ng, dtype=bool)
+    nodes_c, close = rows
+    Nc = len(nodes_c) - 1
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    k = np.clip(np.searchsorted(nodes_c, mid, side="right") - 1, 0, Nc - 1)
+    near = np.maximum(close[k], np.maximum(close[np.maximum(k - 1, 0)],
+                                           close[np.minimum(k + 1, Nc - 1)]))
+    slow = np.minimum(v0[:-1], v0[1:]) <= 0.1 * v0.max()
+    on = np.concatenate([np.ones((N, 1), dtype=bool), near >= _KEEP_RATIO,
+                         slow[:, None]], axis=1)          # groups −1, 0 … 6, 7
+    return on[:, grp + 1].ravel()
+
+
+def _widen(lay: nlp.Layout, keep: Array, broken: Array) -> Array:
+    """``keep`` with the rows of every broken (interval, limit) put back in the
+    intervals within ±2 of it."""
+    grp = lay.row_groups()
+    K = keep.reshape(lay.N, lay.ng).copy()
+    G = np.zeros((lay.N, 9), dtype=bool)
+    for i, c in zip(*np.nonzero(broken)):
+        G[max(i - 2, 0):i + 3, grp[c] + 1] = True
+    K |= G[:, grp + 1]
+    return K.ravel()
 
 
 def _map_duals(nodes_c: Array, lam_x: Array, lam_g: Array, nodes: Array,
