@@ -676,7 +676,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     p = lay.params(ds, anchors, jets, sc, limits)
     vmax = np.full(N + 1, inf)
     relaxed = math.nan
-    for rnd in range(1, max_certify + 1):
+    rnd = 1
+    while rnd <= max_certify:     # a round that only puts rows back does not count
         lbg, ubg = lay.g_bounds(*factors)
         vmax[:N] = lay.node_speed_bounds(jets, limits, factors[0]) / sc[1]
         ub = ubx.copy()
@@ -739,9 +740,10 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 left_out = keep.size - len(sel)
                 solver = warm_solver = None
                 solves[-1]["rows_added"] = int(broken.sum())
-                lam = (np.asarray(sol["lam_x"]).ravel(), lam_g)
                 rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
                                      lay.split(x)[5], factors)
+                lam = ((np.asarray(sol["lam_x"]).ravel(), lam_g) if rho <= _COLD_RHO
+                       else None)
                 x = _stretched(x, sc, lay, rho)
                 continue
         traj = _trajectory(path, nodes, x, sc, lay)
@@ -790,6 +792,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
                              lay.split(x)[5], factors)
         x = _stretched(x, sc, lay, rho)
+        rnd += 1
     raise SolverError(f"limits still exceeded between check points after {max_certify} "
                       f"certify rounds on grid {N} (worst ratio {r.max():.6f})",
                       status="not_certified", best=traj)
