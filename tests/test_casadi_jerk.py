@@ -581,3 +581,90 @@ def test_assembled_derivatives_equal_those_of_the_whole_nlp(regularisation):
         np.testing.assert_allclose(H, H_ref, rtol=1e-12, atol=1e-12)
     v1 = int(lay.split(np.arange(lay.nx))[3][1])      # ṡ at node 1: intervals 0 and 1
     assert np.count_nonzero(H_ref[v1]) > 1
+
+
+def _random_group_mask(lay, rng):
+    """A keep mask as the planner makes them: every equation, and each limit of an
+    interval with all of its rows or none."""
+    grp = lay.row_groups()
+    on = np.concatenate([np.ones((lay.N, 1), bool), rng.random((lay.N, 8)) < 0.5], axis=1)
+    return on[:, grp + 1].ravel()
+
+
+def test_nlp_with_rows_left_out_is_the_restriction_of_the_whole_nlp():
+    """An NLP built with a keep mask has g, Jacobian and Lagrangian Hessian of the kept
+    rows only, in the order of ``row_order`` (the Hessian: λ of the left-out rows 0)."""
+    import casadi as ca
+
+    from delta_opt.planners import _casadi_nlp as nlp
+    N, m = 5, 1
+    lay = nlp.Layout(N=N, m=m)
+    rng = np.random.default_rng(3)
+    keep = _random_group_mask(lay, rng)
+    sel = nlp.row_order(lay, keep)
+    assert sorted(sel) == list(np.flatnonzero(keep))
+    full, _ = nlp._build(N, m, dict(nlp.DEFAULT_IPOPT), 0.0)
+    part, _ = nlp._build(N, m, dict(nlp.DEFAULT_IPOPT), 0.0, keep)
+    fj, fh = full.get_function("nlp_jac_g"), full.get_function("nlp_hess_l")
+    pj, ph = part.get_function("nlp_jac_g"), part.get_function("nlp_hess_l")
+    for _ in range(3):
+        xv, pv = rng.uniform(0.2, 1.5, lay.nx), rng.uniform(-1.0, 1.0, lay.npk * N + 13)
+        lam = rng.normal(size=len(sel))
+        lam_all = np.zeros(lay.ng * N)
+        lam_all[sel] = lam
+        g_f, J_f = (np.asarray(ca.DM(v)) for v in fj(xv, pv))
+        g_p, J_p = (np.asarray(ca.DM(v)) for v in pj(xv, pv))
+        np.testing.assert_allclose(g_p.ravel(), g_f.ravel()[sel], rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(J_p, J_f[sel], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(ca.DM(ph(xv, pv, 1.0, lam))),
+                                   np.asarray(ca.DM(fh(xv, pv, 1.0, lam_all))),
+                                   rtol=1e-12, atol=1e-12)
+    g_all = np.asarray(nlp.g_function(N, m)(xv, pv)).ravel()
+    np.testing.assert_allclose(g_all, g_f.ravel(), rtol=1e-13, atol=1e-13)
+
+
+@pytest.fixture(scope="module")
+def g2_full_plan(g2, robot):
+    """The g2 Adept path on 160 intervals (4x presolve) with every row in every NLP."""
+    from delta_opt.planners import casadi_jerk as cj
+    keep_rows = cj._keep_rows
+    cj._keep_rows = lambda lay, rows, nodes, v0: keep_rows(lay, None, nodes, v0)
+    try:
+        return plan_casadi_jerk(g2, robot, grid=160)
+    finally:
+        cj._keep_rows = keep_rows
+
+
+def test_rows_left_out_give_the_optimum_of_the_whole_nlp(g2, robot, g2_full_plan):
+    """Started from the presolve's optimum, the grid's NLP leaves out the limit rows far
+    from active: the same certified optimum as with every row, fewer rows."""
+    traj = plan_casadi_jerk(g2, robot, grid=160)
+    assert g2_full_plan.info["rows_left_out"] == 0
+    assert traj.info["rows_left_out"] > 160 * 5          # of 17 inequality rows each
+    assert traj.duration == pytest.approx(g2_full_plan.duration, rel=1e-6)
+    assert traj.verify(robot).ok
+
+
+def test_broken_left_out_rows_are_put_back(g2, robot, g2_full_plan, monkeypatch):
+    """With the rows left out up to 0.99 of the limit on the presolve, the optimum breaks
+    some of them: the planner puts those limits back, re-solves, and ends at the same
+    optimum."""
+    from delta_opt.planners import casadi_jerk as cj
+    monkeypatch.setattr(cj, "_KEEP_RATIO", 0.99)
+    traj = plan_casadi_jerk(g2, robot, grid=160)
+    added = [s.get("rows_added", 0) for s in traj.info["solves"]]
+    assert sum(a for a in added if a != "all") > 0
+    assert traj.duration == pytest.approx(g2_full_plan.duration, rel=1e-6)
+    assert traj.verify(robot).ok
+
+
+def test_an_nlp_without_the_rows_it_needs_is_solved_again_with_all(g2, robot, g2_full_plan,
+                                                                   monkeypatch):
+    """Every limit row left out (a keep ratio above 1) makes the grid's NLP unbounded but
+    for the duration floor; IPOPT fails, and the planner solves it again with every row."""
+    from delta_opt.planners import casadi_jerk as cj
+    monkeypatch.setattr(cj, "_KEEP_RATIO", 2.0)
+    traj = plan_casadi_jerk(g2, robot, grid=160, ipopt_options={"ipopt.max_iter": 60})
+    assert "all" in [s.get("rows_added") for s in traj.info["solves"]]
+    assert traj.info["rows_left_out"] == 0
+    assert traj.duration == pytest.approx(g2_full_plan.duration, rel=1e-6)

@@ -417,7 +417,7 @@ def _build(N: int, m: int, opts: dict[str, Any], regularisation: float,
     x, p, lam_g, g, jac, Hf, W, P, PG = _graph(N, m)
     lam_all = lam_g
     if keep is not None:
-        sel = np.flatnonzero(np.ravel(keep))
+        sel = row_order(lay, keep)
         g, jac = g[sel.tolist()], jac[sel.tolist(), :]
         lam_g = ca.MX.sym("lam_g", len(sel))
         # the dropped rows' multipliers are 0: λ of all rows = (0/1 scatter) λ of the kept
@@ -443,6 +443,14 @@ def _build(N: int, m: int, opts: dict[str, Any], regularisation: float,
     o.update(jac_g=jac_g, hess_lag=hess_lag)
     solver = ca.nlpsol("casadi_jerk", "ipopt", {"x": x, "p": p, "f": f, "g": g}, o)
     return solver, lay
+
+
+def row_order(lay: Layout, keep: Array | None) -> Array:
+    """Indices into all rows (interval-major, N * ng) of the rows of an NLP built with
+    ``keep``, in its order of g (all rows: 0 … N * ng − 1)."""
+    if keep is None:
+        return np.arange(lay.N * lay.ng)
+    return np.flatnonzero(np.ravel(keep))
 
 
 _G_CACHE: dict[tuple[int, int], Any] = {}

@@ -647,7 +647,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     keep = _keep_rows(lay, rows, nodes, v0)
     solver = None                  # the cold-start solver, built when first needed
     build_time = 0.0
-    sel = np.flatnonzero(keep)
+    sel = nlp.row_order(lay, keep)
     left_out = keep.size - len(sel)
 
     inf = np.inf
@@ -703,6 +703,16 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         solves.append({"status": status, "iterations": it, "time": dt, "stretch": rho,
                        "warm": lam is not None})
         x = np.asarray(sol["x"]).ravel()
+        if left_out and (status not in _OK or not np.all(np.isfinite(x))):
+            # without rows the optimum needs, the NLP can be unbounded: every row back,
+            # and the same start again
+            keep = np.ones_like(keep)
+            sel = nlp.row_order(lay, keep)
+            left_out = 0
+            solver = warm_solver = None
+            solves[-1]["rows_added"] = "all"
+            x = x_start
+            continue
         if status not in _OK or not np.all(np.isfinite(x)):
             # IPOPT can end in a point of local infeasibility (measured: irb360, g2
             # Adept path, grid 40, from the TOPP-RA guess): retry once from the same
@@ -736,7 +746,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             broken &= ~keep.reshape(N, lay.ng)
             if broken.any():
                 keep = _widen(lay, keep, broken)
-                sel = np.flatnonzero(keep)
+                sel = nlp.row_order(lay, keep)
                 left_out = keep.size - len(sel)
                 solver = warm_solver = None
                 solves[-1]["rows_added"] = int(broken.sum())
