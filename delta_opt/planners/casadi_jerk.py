@@ -82,6 +82,22 @@ old multipliers: its optimum is too far from the start for μ = 1e-6), and after
 certify round the tightened optimum is stretched again the same way, so that every
 re-solve starts inside its new bounds.
 
+*Rows left out.*  Most limit rows are far from active at the optimum (seed
+``waypoints`` arc path, N = 896: 80 % of the inequality rows below 0.9 of their limit,
+66 % below 0.5), but each costs IPOPT a slack, a multiplier and its Jacobian entries in
+every linear solve.  A grid started from the optimum of another grid (the presolve,
+or the previous grid of the doubling) therefore leaves out the rows of each limit
+(velocity, acceleration and jerk of each joint) in the intervals where that optimum
+stayed below ``_KEEP_RATIO`` of it, over the interval that contains the midpoint and
+its two neighbours (:func:`_keep_rows`); ṡ ≥ 0 at the anchors is kept only where the
+start is slower than a tenth of its peak speed.  Every optimum is checked against all
+rows: where it breaks a left-out one, that limit's rows go back in for ±2 intervals
+and the NLP is solved again from there (:func:`_widen`; if IPOPT fails on a reduced
+NLP, every row goes back).  A reduced optimum that breaks no left-out row is feasible
+for the whole NLP and, its feasible set being smaller, a local optimum of it too; the
+certification that follows is unchanged.  The first grid from TOPP-RA keeps every
+row (masks from the TOPP-RA start cost 4-40x the presolve iterations, measured).
+
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
 duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exact Hessian
 (derived per interval and mapped, see :mod:`._casadi_nlp`), tol 1e-8,
@@ -810,7 +826,10 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
 
 #: a limit row is left out of a grid's NLP where the optimum of the grid it is started
 #: from stays below this fraction of the limit (worst over the row's interval and its
-#: two neighbours, over every point of the interval)
+#: two neighbours, over every point of the interval).  Measured on the 8 benchmark
+#: paths at their grids (both NLPs alternated in one process): 0.5 left out 25-51 % of
+#: the 17 inequality rows per interval, 0.75 51-62 % (rows put back on one path, 2 rows),
+#: 0.9 59-72 % but rows put back on 4 paths (one re-solve took 42 iterations)
 _KEEP_RATIO = 0.75
 
 
