@@ -363,7 +363,11 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         result = traj
         prof = Profile.from_law(traj.law)
         duals = traj._duals  # type: ignore[attr-defined]
-        rows = getattr(traj, "_rows", None)
+        # rows are left out from the second doubling on: the first grid's optimum (from
+        # TOPP-RA) can lie in another basin than the next one's (measured on irb360
+        # random g2 task 110, grid 96 -> 192: limits active where they were below 0.75
+        # on grid 96; 109 + 121 IPOPT iterations with rows put back, 52 with every row)
+        rows = getattr(traj, "_rows", None) if len(history) >= 2 else None
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged,
@@ -713,7 +717,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 build_time += time.perf_counter() - tb if built else 0.0
             slv = warm_solver
             args.update(lam_x0=lam[0], lam_g0=lam[1][sel])
-        x_start = x
+        x_start, lam_start = x, lam
         sol, status, it, dt = _run(slv, args)
         iterations += it
         solves.append({"status": status, "iterations": it, "time": dt, "stretch": rho,
@@ -766,11 +770,10 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 left_out = keep.size - len(sel)
                 solver = warm_solver = None
                 solves[-1]["rows_added"] = int(broken.sum())
-                rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
-                                     lay.split(x)[5], factors)
-                lam = ((np.asarray(sol["lam_x"]).ravel(), lam_g) if rho <= _COLD_RHO
-                       else None)
-                x = _stretched(x, sc, lay, rho)
+                # the same start again: the optimum without those rows can be far from
+                # the one with them (measured on irb360 random g2 task 110, grid 192:
+                # 778 iterations from the broken optimum, stretched)
+                x, lam = x_start, lam_start
                 continue
         traj = _trajectory(path, nodes, x, sc, lay)
         traj._duals = (nodes, np.asarray(sol["lam_x"]).ravel(),  # type: ignore[attr-defined]
