@@ -628,7 +628,7 @@ def g2_full_plan(g2, robot):
     """The g2 Adept path on 160 intervals (4x presolve) with every row in every NLP."""
     from delta_opt.planners import casadi_jerk as cj
     keep_rows = cj._keep_rows
-    cj._keep_rows = lambda lay, rows, nodes, v0: keep_rows(lay, None, nodes, v0)
+    cj._keep_rows = lambda lay, rows, nodes, v0, jets: keep_rows(lay, None, nodes, v0, jets)
     try:
         return plan_casadi_jerk(g2, robot, grid=160)
     finally:

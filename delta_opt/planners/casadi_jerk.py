@@ -664,7 +664,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                    max(np.abs(u0).max(), 1e-12)])
 
     lay = nlp.Layout(N=N, m=m)
-    keep = _keep_rows(lay, rows, nodes, v0)
+    keep = _keep_rows(lay, rows, nodes, v0, jets)
     solver = None                  # the cold-start solver, built when first needed
     build_time = 0.0
     sel = nlp.row_order(lay, keep)
@@ -846,12 +846,16 @@ def _closeness(lay: nlp.Layout, g: Array) -> Array:
 
 
 def _keep_rows(lay: nlp.Layout, rows: tuple[Array, Array] | None, nodes: Array,
-               v0: Array) -> Array:
+               v0: Array, jets: Array) -> Array:
     """The constraint rows of this grid's NLP, (N * ng,) boolean: all without ``rows``;
     else every equation, the limit rows of an interval whose limit came within
     ``_KEEP_RATIO`` on the other grid (interval containing the midpoint, and its
-    neighbours), and ṡ ≥ 0 at the anchors of intervals that start or end slower than
-    a tenth of the peak speed of the start ``v0``."""
+    neighbours), the jerk rows of the joint that moves most with s in every interval
+    (they bound its path jerk and snap: measured on irb360 random g2 task 31, grid
+    448, eight intervals without any limit row let IPOPT drive the snap to 4e8 and end
+    at its iteration limit), and ṡ ≥ 0 at the anchors of intervals that start or end
+    slower than a tenth of the peak speed of the start ``v0``.  ``jets``: those of
+    :func:`._casadi_nlp.anchor_jets`."""
     N, grp = lay.N, lay.row_groups()
     if rows is None:
         return np.ones(N * lay.ng, dtype=bool)
@@ -864,6 +868,8 @@ def _keep_rows(lay: nlp.Layout, rows: tuple[Array, Array] | None, nodes: Array,
     slow = np.minimum(v0[:-1], v0[1:]) <= 0.1 * v0.max()
     on = np.concatenate([np.ones((N, 1), dtype=bool), near >= _KEEP_RATIO,
                          slow[:, None]], axis=1)          # groups −1, 0 … 6, 7
+    q1 = np.abs(jets[:, :3])                              # q' at the start node
+    on[np.arange(N), 5 + np.argmax(q1, axis=1)] = True    # its jerk group: 4 + j
     return on[:, grp + 1].ravel()
 
 
