@@ -645,12 +645,13 @@ def test_rows_left_out_give_the_optimum_of_the_whole_nlp(g2, robot, g2_full_plan
     assert traj.verify(robot).ok
 
 
-def test_broken_left_out_rows_are_put_back(g2, robot, g2_full_plan, monkeypatch):
-    """With the rows left out up to 0.99 of the limit on the presolve, the optimum breaks
-    some of them: the planner puts those limits back, re-solves, and ends at the same
-    optimum."""
+@pytest.mark.parametrize("ratio", [0.99, 2.0])
+def test_broken_left_out_rows_are_put_back(g2, robot, g2_full_plan, monkeypatch, ratio):
+    """With the rows left out up to 0.99 of the limit on the presolve (or every limit row
+    but the jerk of the joint that moves most, at 2), the optimum breaks some of them:
+    the planner puts those limits back, re-solves, and ends at the same optimum."""
     from delta_opt.planners import casadi_jerk as cj
-    monkeypatch.setattr(cj, "_KEEP_RATIO", 0.99)
+    monkeypatch.setattr(cj, "_KEEP_RATIO", ratio)
     traj = plan_casadi_jerk(g2, robot, grid=160)
     added = [s.get("rows_added", 0) for s in traj.info["solves"]]
     assert sum(a for a in added if a != "all") > 0
@@ -658,13 +659,26 @@ def test_broken_left_out_rows_are_put_back(g2, robot, g2_full_plan, monkeypatch)
     assert traj.verify(robot).ok
 
 
-def test_an_nlp_without_the_rows_it_needs_is_solved_again_with_all(g2, robot, g2_full_plan,
+def test_a_failed_nlp_with_rows_left_out_is_solved_again_with_all(g2, robot, g2_full_plan,
                                                                    monkeypatch):
-    """Every limit row left out (a keep ratio above 1) makes the grid's NLP unbounded but
-    for the duration floor; IPOPT fails, and the planner solves it again with every row."""
+    """Where IPOPT fails on an NLP with rows left out, the planner solves the same start
+    again with every row (the failure forced here on the first such solve)."""
+    from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners import casadi_jerk as cj
-    monkeypatch.setattr(cj, "_KEEP_RATIO", 2.0)
-    traj = plan_casadi_jerk(g2, robot, grid=160, ipopt_options={"ipopt.max_iter": 60})
+    run, failed = cj._run, []
+
+    def failing(solver, args):
+        sol, status, it, dt = run(solver, args)
+        lay = nlp.Layout(N=160, m=1)
+        if not failed and len(args["x0"]) == lay.nx and len(args["lbg"]) < lay.ng * 160:
+            failed.append(status)
+            return sol, "Maximum_Iterations_Exceeded", it, dt
+        return sol, status, it, dt
+
+    monkeypatch.setattr(cj, "_run", failing)
+    traj = plan_casadi_jerk(g2, robot, grid=160)
+    assert failed
     assert "all" in [s.get("rows_added") for s in traj.info["solves"]]
     assert traj.info["rows_left_out"] == 0
     assert traj.duration == pytest.approx(g2_full_plan.duration, rel=1e-6)
+    assert traj.verify(robot).ok
