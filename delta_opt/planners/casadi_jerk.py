@@ -92,8 +92,9 @@ stayed below ``_KEEP_RATIO`` of it, over the interval that contains the midpoint
 its two neighbours (:func:`_keep_rows`); ṡ ≥ 0 at the anchors is kept only where the
 start is slower than a tenth of its peak speed.  Every optimum is checked against all
 rows: where it breaks a left-out one, that limit's rows go back in for ±2 intervals
-and the NLP is solved again from there (:func:`_widen`; if IPOPT fails on a reduced
-NLP, every row goes back).  A reduced optimum that breaks no left-out row is feasible
+and the NLP is solved again from the same start (:func:`_widen`; if IPOPT fails on a
+reduced NLP, every row goes back).  Every interval keeps the jerk rows of the joint that
+moves most with s, which bound its path jerk and snap.  A reduced optimum that breaks no left-out row is feasible
 for the whole NLP and, its feasible set being smaller, a local optimum of it too; the
 certification that follows is unchanged.  The first grid from TOPP-RA keeps every
 row (masks from the TOPP-RA start cost 4-40x the presolve iterations, measured).
@@ -760,16 +761,16 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                  else np.asarray(nlp.g_function(N, m)(x, p)).ravel())
         if left_out:
             # a row left out that the optimum breaks: put the rows of its limit back
-            # around it (±2 intervals) and solve again from here
+            # around it (±2 intervals) and solve this round again
             tol = 1e-9
             broken = ((g_all < lbg - tol) | (g_all > ubg + tol)).reshape(N, lay.ng)
             broken &= ~keep.reshape(N, lay.ng)
             if broken.any():
                 keep = _widen(lay, keep, broken)
                 sel = nlp.row_order(lay, keep)
+                solves[-1]["rows_added"] = left_out - (keep.size - len(sel))
                 left_out = keep.size - len(sel)
                 solver = warm_solver = None
-                solves[-1]["rows_added"] = int(broken.sum())
                 # the same start again: the optimum without those rows can be far from
                 # the one with them (measured on irb360 random g2 task 110, grid 192:
                 # 778 iterations from the broken optimum, stretched)
