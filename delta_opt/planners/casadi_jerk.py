@@ -92,8 +92,11 @@ stayed below ``_KEEP_RATIO`` of it, over the interval that contains the midpoint
 its two neighbours (:func:`_keep_rows`); ṡ ≥ 0 at the anchors is kept only where the
 start is slower than a tenth of its peak speed.  Every optimum is checked against all
 rows: where it breaks a left-out one, that limit's rows go back in for ±2 intervals
-and the NLP is solved again from the same start (:func:`_widen`; if IPOPT fails on a
-reduced NLP, every row goes back).  Every interval keeps the jerk rows of the joint that
+and the NLP is solved again, from that optimum slowed down to fit them (or, where that
+takes a stretch above ``_READD_RHO``, from the same start) (:func:`_widen`; if IPOPT
+fails on a reduced NLP, every row goes back).  The closeness to a limit is taken over
+the rows and over the certification sub-grid of the other grid's optimum, which sees
+what it does between its check points, at the check points of the finer grid.  Every interval keeps the jerk rows of the joint that
 moves most with s, which bound its path jerk and snap.  A reduced optimum that breaks no left-out row is feasible
 for the whole NLP and, its feasible set being smaller, a local optimum of it too; the
 certification that follows is unchanged.  The first grid from TOPP-RA keeps every
@@ -771,15 +774,24 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 solves[-1]["rows_added"] = left_out - (keep.size - len(sel))
                 left_out = keep.size - len(sel)
                 solver = warm_solver = None
-                # the same start again: the optimum without those rows can be far from
-                # the one with them (measured on irb360 random g2 task 110, grid 192:
-                # 778 iterations from the broken optimum, stretched)
-                x, lam = x_start, lam_start
+                # from the broken optimum, slowed down to fit the rows put back, where
+                # that takes little; else the same start again (the optimum without
+                # those rows can be far from the one with them: measured on irb360
+                # random g2 task 110, grid 192, 778 iterations from the stretched
+                # broken optimum)
+                rho = _start_stretch(jets, *_physical(x, sc, lay), anchors, limits, m,
+                                     lay.split(x)[5], factors)
+                if rho <= _READD_RHO:
+                    lam = (np.asarray(sol["lam_x"]).ravel(), lam_g)
+                    x = _stretched(x, sc, lay, rho)
+                else:
+                    x, lam = x_start, lam_start
                 continue
         traj = _trajectory(path, nodes, x, sc, lay)
         traj._duals = (nodes, np.asarray(sol["lam_x"]).ravel(),  # type: ignore[attr-defined]
                        lam_g)
-        traj._rows = (nodes, _closeness(lay, g_all))  # type: ignore[attr-defined]
+        peaks = _interval_peaks(traj, path, limits, nodes, x, sc, lay, dense=False)
+        traj._rows = (nodes, _closeness(lay, g_all, peaks))  # type: ignore[attr-defined]
         if not certify:
             traj.info.update({"iterations": iterations, "solves": solves})
             return traj
@@ -790,7 +802,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             relaxed = traj.duration
         # certification: the sub-grid of every interval first (cheap); only when it
         # passes, the 20 kHz verify grid, which localises the rare miss for a re-solve
-        r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=False)
+        r = peaks.max(axis=1)
         if r.max() <= 1.0:
             rep = traj.verify(robot)
             if rep.ok:
@@ -835,15 +847,25 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
 #: the 17 inequality rows per interval, 0.75 51-62 % (rows put back on one path, 2 rows),
 #: 0.9 59-72 % but rows put back on 4 paths (one re-solve took 42 iterations)
 _KEEP_RATIO = 0.75
+#: after rows were put back, the re-solve starts from the broken optimum slowed down to
+#: fit them when that takes a stretch ρ up to this, else from the round's start again.
+#: Measured on the waypoint-scaling tasks of bench_casadi_jerk (10-30 points): 9-22
+#: iterations instead of 42-67 for that re-solve
+_READD_RHO = 1.25
 
 
-def _closeness(lay: nlp.Layout, g: Array) -> Array:
-    """(N, 7) worst |row| / limit of each limit (velocity, acceleration and jerk of each
-    joint) over the rows of every interval, from all rows g (N * ng,)."""
+def _closeness(lay: nlp.Layout, g: Array, peaks: Array) -> Array:
+    """(N, 7) worst |value| / limit of each limit (velocity, acceleration and jerk of
+    each joint) in every interval: over its rows (all rows g, N * ng) and over the
+    certification sub-grid (``peaks`` of :func:`_interval_peaks`), where a coarse
+    optimum breaks the limits between its check points, at the check points of a finer
+    grid."""
     G = np.abs(g.reshape(lay.N, lay.ng))
     grp = lay.row_groups()
-    return np.stack([G[:, grp == i].max(axis=1) if np.any(grp == i)
+    rows = np.stack([G[:, grp == i].max(axis=1) if np.any(grp == i)
                      else np.zeros(lay.N) for i in range(7)], axis=1)
+    sub = np.concatenate([peaks[0].max(axis=0)[:, None], peaks[1].T, peaks[2].T], axis=1)
+    return np.maximum(rows, sub)
 
 
 def _keep_rows(lay: nlp.Layout, rows: tuple[Array, Array] | None, nodes: Array,
@@ -962,6 +984,12 @@ def _interval_ratios(traj: PathTrajectory, path: JointPath, limits: Array, nodes
     """Worst |q̇|, |q̈|, |q⃛| / limit per interval, shape (3, N), on the certification
     grid (``_CERT_POINTS`` + 1 points of each interval, the end from inside, and with
     ``dense`` the verify grid too), with the exact IK jets."""
+    return _interval_peaks(traj, path, limits, nodes, x, sc, lay, dense).max(axis=1)
+
+
+def _interval_peaks(traj: PathTrajectory, path: JointPath, limits: Array, nodes: Array,
+                    x: Array, sc: Array, lay: nlp.Layout, dense: bool) -> Array:
+    """:func:`_interval_ratios` per joint: shape (3 quantities, 3 joints, N)."""
     N = lay.N
     H, U, W, V, A = _physical(x, sc, lay)
     V, A = V[:-1], A[:-1]
@@ -984,7 +1012,8 @@ def _interval_ratios(traj: PathTrajectory, path: JointPath, limits: Array, nodes
     vals = (np.abs(Q[1] * sd) / limits[0],
             np.abs(Q[2] * sd**2 + Q[1] * sdd) / limits[1],
             np.abs(Q[3] * sd**3 + 3 * Q[2] * sd * sdd + Q[1] * sddd) / limits[2])
-    out = np.zeros((3, N))
+    out = np.zeros((3, 3, N))
     for i, val in enumerate(vals):
-        np.maximum.at(out[i], k, val.max(axis=1))
+        for j in range(3):
+            np.maximum.at(out[i, j], k, val[:, j])
     return out
