@@ -884,8 +884,7 @@ def _keep_rows(lay: nlp.Layout, rows: tuple[Array, Array] | None, nodes: Array,
         return np.ones(N * lay.ng, dtype=bool)
     nodes_c, close = rows
     Nc = len(nodes_c) - 1
-    mid = 0.5 * (nodes[:-1] + nodes[1:])
-    k = np.clip(np.searchsorted(nodes_c, mid, side="right") - 1, 0, Nc - 1)
+    k = _containing(nodes_c, nodes)
     near = np.maximum(close[k], np.maximum(close[np.maximum(k - 1, 0)],
                                            close[np.minimum(k + 1, Nc - 1)]))
     slow = np.minimum(v0[:-1], v0[1:]) <= 0.1 * v0.max()
@@ -908,6 +907,13 @@ def _widen(lay: nlp.Layout, keep: Array, broken: Array) -> Array:
     return K.ravel()
 
 
+def _containing(nodes_c: Array, nodes: Array) -> Array:
+    """For every interval of the grid ``nodes``, the interval of the grid ``nodes_c``
+    that contains its midpoint."""
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    return np.clip(np.searchsorted(nodes_c, mid, side="right") - 1, 0, len(nodes_c) - 2)
+
+
 def _map_duals(nodes_c: Array, lam_x: Array, lam_g: Array, nodes: Array,
                m: int) -> tuple[Array, Array]:
     """Multipliers of an optimum on the grid ``nodes_c`` carried over to ``nodes``.
@@ -922,8 +928,7 @@ def _map_duals(nodes_c: Array, lam_x: Array, lam_g: Array, nodes: Array,
     """
     Nc, N = len(nodes_c) - 1, len(nodes) - 1
     lay_c, lay = nlp.Layout(N=Nc, m=m), nlp.Layout(N=N, m=m)
-    mid = 0.5 * (nodes[:-1] + nodes[1:])
-    k = np.clip(np.searchsorted(nodes_c, mid, side="right") - 1, 0, Nc - 1)
+    k = _containing(nodes_c, nodes)
     j = np.clip(np.searchsorted(nodes_c, nodes), 1, Nc)
     j = np.where(np.abs(nodes_c[j - 1] - nodes) <= np.abs(nodes_c[j] - nodes), j - 1, j)
     rk = 1.0 / np.bincount(k, minlength=Nc)[k]
