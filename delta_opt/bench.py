@@ -155,8 +155,7 @@ def run_suite(args: argparse.Namespace) -> int:
             continue
         sel = [r for r in res if r.one_way is not None]
         if sel:
-            fig = viz.plot_comparison([dict(name=r.name, variant=r.variant, one_way=r.one_way,
-                                            cycle=r.cycle, verified=r.verified) for r in sel],
+            fig = viz.plot_comparison([r.bar() for r in sel],
                                       title=f"One-way / cycle time per method: {label}",
                                       path=out / f"cycle_times_{label.replace(' ', '_')}.png")
             plt.close(fig)

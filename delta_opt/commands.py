@@ -79,9 +79,7 @@ def _adept_plots(results: list, robot: Any, out: Path, rho: float) -> None:
     good = [r for r in results if r.trajectory is not None]
     if not good:
         return
-    rows = [dict(name=r.name, variant=r.variant, one_way=r.one_way, cycle=r.cycle,
-                 verified=r.verified, verified_va=r.verified_va) for r in good]
-    fig = viz.plot_comparison(rows, title=f"Adept cycle, robot {robot.name}",
+    fig = viz.plot_comparison([r.bar() for r in good], title=f"Adept cycle, robot {robot.name}",
                               path=out / "adept_comparison.png")
     plt.close(fig)
     fig = viz.plot_task_plane([r.trajectory for r in good] + [adept_path(robot, rho, "g2")],

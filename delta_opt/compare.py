@@ -74,6 +74,11 @@ class MethodResult:
                 and max(self.velocity_ratio, self.acceleration_ratio or 0.0)
                 <= 1 + VERIFY_RTOL)
 
+    def bar(self) -> dict[str, Any]:
+        """This row as an entry of :func:`delta_opt.viz.plot_comparison`."""
+        return dict(name=self.name, variant=self.variant, one_way=self.one_way,
+                    cycle=self.cycle, verified=self.verified, verified_va=self.verified_va)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("trajectory")

@@ -248,3 +248,19 @@ def test_method_result_says_v_a_only_for_an_unbounded_jerk_by_design():
     assert va.verified_va and not bad.verified_va and not limited.verified_va
     rows = format_table([va, bad]).splitlines()[2:]
     assert "| v,a only |" in rows[0] and "| no |" in rows[1]
+
+
+def test_method_result_bar_carries_the_v_a_only_verdict():
+    """The bar of a method without a jerk limit whose v and a hold says "v, a only" in
+    every comparison plot (the Adept command's and the benchmark suite's alike)."""
+    from delta_opt.compare import MethodResult
+    topp = MethodResult(name="TOPP-RA", variant="waypoints", family="retiming",
+                        one_way=0.44, cycle=0.88, velocity_ratio=0.78,
+                        acceleration_ratio=0.996, verified=False, jerk_limited=False)
+    law = MethodResult(name="4-5-6-7 law", variant="waypoints", family="law",
+                       one_way=1.13, cycle=2.26, velocity_ratio=0.97, acceleration_ratio=1.0,
+                       jerk_ratio=1.0, verified=True)
+    assert topp.bar()["verified_va"] and not law.bar()["verified_va"]
+    labels = [t.get_text() for t in
+              viz.plot_comparison([topp.bar(), law.bar()]).axes[0].get_yticklabels()]
+    assert any("TOPP-RA" in s and "v, a only" in s and "✗" not in s for s in labels)
