@@ -843,9 +843,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
 #: a limit row is left out of a grid's NLP where the optimum of the grid it is started
 #: from stays below this fraction of the limit (worst over the row's interval and its
 #: two neighbours, over every point of the interval).  Measured on the 8 benchmark
-#: paths at their grids (both NLPs alternated in one process): 0.5 left out 25-51 % of
-#: the 17 inequality rows per interval, 0.75 51-62 % (rows put back on one path, 2 rows),
-#: 0.9 59-72 % but rows put back on 4 paths (one re-solve took 42 iterations)
+#: paths at their grids (both NLPs alternated in one process; the first version of the
+#: selection, on the NLP rows only): 0.5 left out 25-51 % of the 17 inequality rows per
+#: interval, 0.75 51-62 % (rows put back on one path), 0.9 59-72 % but rows put back on
+#: 4 paths (one re-solve took 42 iterations).  The final selection at 0.75: 49-61 %,
+#: rows put back on the seed Adept g2 path (30 rows, one re-solve of 9 iterations)
 _KEEP_RATIO = 0.75
 #: after rows were put back, the re-solve starts from the broken optimum slowed down to
 #: fit them when that takes a stretch ρ up to this, else from the round's start again.
