@@ -456,19 +456,13 @@ def row_order(lay: Layout, keep: Array | None) -> Array:
     return np.flatnonzero(np.ravel(keep))
 
 
-_G_CACHE: dict[tuple[int, int], Any] = {}
-
-
+@functools.lru_cache(maxsize=8)
 def g_function(N: int, m: int) -> Any:
     """All constraint rows g(x, p), (N * ng,) interval-major, as a cached CasADi function
     (to check the rows an NLP built with a ``keep`` mask leaves out)."""
-    if (N, m) not in _G_CACHE:
-        import casadi as ca
-        x, p, _, g, *_ = _graph(N, m)
-        if len(_G_CACHE) >= _CACHE_MAX:
-            _G_CACHE.pop(next(iter(_G_CACHE)))
-        _G_CACHE[(N, m)] = ca.Function("g_all", [x, p], [g])
-    return _G_CACHE[(N, m)]
+    import casadi as ca
+    x, p, _, g, *_ = _graph(N, m)
+    return ca.Function("g_all", [x, p], [g])
 
 
 def _regularisation(x: Any, N: int, regularisation: float) -> Any:
