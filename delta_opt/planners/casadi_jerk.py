@@ -130,6 +130,7 @@ from numpy.typing import NDArray
 from ..errors import DeltaOptError, SolverError, ValidationError
 from ..paths.base import JointPath, PathTrajectory, PiecewiseTimeLaw
 from . import _casadi_nlp as nlp
+from ._common import checked_options
 from ._casadi_warm import Profile, detect_stops, toppra_profile
 
 Array = NDArray[np.float64]
@@ -176,6 +177,7 @@ _H_FLOOR = 0.5
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
+@checked_options
 def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                      rtol: float = 0.005, initial_grid: int = 40, max_grid: int = 2048,
                      check_points: int = 1,
@@ -432,7 +434,7 @@ def _stops(path: JointPath, stops: Any) -> Array:
     extra = np.atleast_1d(np.asarray(stops, dtype=float))
     for i, x in enumerate(extra):
         if not (math.isfinite(x) and 0.0 <= x <= path.length):
-            raise ValidationError(f"`stops[{i}]` = {x!r} is outside [0, {path.length}]")
+            raise ValidationError(f"`stops[{i}]` = {float(x)!r} is outside [0, {path.length}]")
     return np.unique(np.concatenate([auto, extra]))
 
 
