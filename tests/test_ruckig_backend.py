@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import ruckig
 
-from delta_opt.errors import InfeasibleError, ValidationError
+from delta_opt.errors import InfeasibleError, SolverError, ValidationError
 from delta_opt.paths import adept_path
 from delta_opt.planners import plan
 from delta_opt.planners._common import polyline_deviation
 from delta_opt.planners.ruckig_backend import plan_ruckig, ruckig_state_to_state
-from delta_opt.robot import DeltaRobot
+from delta_opt.robot import DeltaRobot, Limits
 from delta_opt.tasks import random_waypoints, waypoints_task
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
@@ -118,6 +118,40 @@ def test_state_to_state_bad_input():
         ruckig_state_to_state(q0, q1, SEED, vel0=1.0)
     with pytest.raises(ValidationError, match="same state"):
         ruckig_state_to_state(q0, q0, SEED)
+
+
+def _fast(robot: DeltaRobot) -> DeltaRobot:
+    """The robot with limits 10x, 100x, 1000x (velocity, acceleration, jerk)."""
+    L = robot.limits
+    return robot.with_limits(Limits(*(tuple(np.asarray(x) * k) for x, k in (
+        (L.max_velocity, 10.0), (L.max_acceleration, 100.0), (L.max_jerk, 1000.0)))))
+
+
+def test_an_exception_inside_ruckig_is_a_solver_error_with_its_message():
+    """Ruckig raises RuckigError (not a result code) on some admissible inputs, here a
+    state at rest with the acceleration near its limit (found by the waypoint search of
+    the g2 Adept path under these limits)."""
+    robot = _fast(SEED)
+    with pytest.raises(SolverError) as exc:
+        ruckig_state_to_state(
+            [0.1765404720629877, 0.5149964008665047, -0.18618653297297108],
+            [0.09542125062677045, 0.42212808549799263, -0.24647363533580946], robot,
+            v0=0.0, a0=[13010.158403605043, 10127.596605620043, 14999.999985],
+            v1=[-11.210265144104662, -24.141296233621915, 3.9370112863204234],
+            a1=[-1996.4146457564468, -5142.6672129500075, 1400.574570156531])
+    assert exc.value.status.startswith("Exception: [ruckig] error in step 1")
+
+
+def test_waypoint_search_steps_over_states_ruckig_raises_on():
+    """The waypoint-state search meets such states as candidates: a failed candidate
+    is a worse one, not the end of the plan (it used to escape as a bare RuckigError)."""
+    robot = _fast(SEED)
+    traj = plan("ruckig", adept_path(SEED, style="g2"), robot)
+    assert traj.verify(robot).ok
+    # these limits are the seed's scaled in time by 10 (v·10, a·10², j·10³): the motion
+    # is the seed's, 10x faster, up to the tolerance of the search
+    base = plan("ruckig", adept_path(SEED, style="g2"), SEED).duration
+    assert traj.duration == pytest.approx(0.1 * base, rel=1e-4)
 
 
 def test_state_to_state_leaving_the_joint_range_is_an_error():
@@ -276,7 +310,7 @@ def test_waypoint_states_leave_ruckig_room_below_the_velocity_limit():
     """Regression: a waypoint state 2e-5 below the edge |v| + a²/(2j) = v_max made
     Ruckig's segment overshoot the velocity limit by 0.05 % (irb360, random task 78)."""
     from delta_opt.planners import plan
-    from delta_opt.robot import DeltaRobot
+    from delta_opt.robot import DeltaRobot, Limits
     from delta_opt.tasks import random_waypoints
     robot = DeltaRobot.preset("irb360")
     pts = random_waypoints(robot, 3 + 78 % 8, seed=78, style="g2")

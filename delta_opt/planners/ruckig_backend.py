@@ -91,8 +91,10 @@ class _Ruckig:
         self.calls += 1
         try:
             res = self.otg.calculate(inp, out)
-        except (RuntimeError, ValueError, TypeError) as exc:  # ruckig raises on some inputs
-            return out, f"Exception: {exc}"
+        except (RuntimeError, ValueError, TypeError, self._rk.RuckigError) as exc:
+            # ruckig raises on some inputs (RuckigError: a failed step, e.g. at limits
+            # of very different magnitudes), not only returns an error result
+            return out, f"Exception: {' '.join(str(exc).split())}"
         return out, getattr(res, "name", str(res))
 
     def duration(self, q0: Array, v0: Array, a0: Array, q1: Array, v1: Array,
@@ -270,9 +272,9 @@ def ruckig_state_to_state(q0: ArrayLike, q1: ArrayLike, robot: DeltaRobot | Limi
         if np.any(bad):
             j = int(np.argmax(bad))
             raise ValidationError(
-                f"`{vn}[{j}]` = {v[j]!r} with `{an}[{j}]` = {a[j]!r}: the velocity "
+                f"`{vn}[{j}]` = {float(v[j])!r} with `{an}[{j}]` = {float(a[j])!r}: the velocity "
                 f"{'rises' if sign > 0 else 'was'} to |v| + a²/(2 j_max) = "
-                f"{abs(v[j]) + 0.5 * a[j]**2 / jm[j]:.6g} > {vm[j]!r} rad/s")
+                f"{abs(v[j]) + 0.5 * a[j]**2 / jm[j]:.6g} > {float(vm[j])!r} rad/s")
     with Stopwatch() as sw:
         rk = _Ruckig(lim)
         rtraj, status = rk.solve(q0a, v0a, a0a, q1a, v1a, a1a)
