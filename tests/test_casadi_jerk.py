@@ -369,6 +369,58 @@ def test_warm_start_speed_cap_follows_the_geometric_jerk(g2, robot):
     assert np.any(sd >= 0.99 * cap_s)                   # the cap acts on this path
 
 
+@pytest.mark.parametrize("length", [1e-7, 1e-5])
+def test_a_micro_move_is_planned_like_ruckig(robot, length):
+    """A straight move of 0.1 µm or 10 µm: its TOPP-RA motion lasts 0.08-0.8 ms, the
+    smoothing window 2·max|s̈|/J_s 50 ms, and the window average was a cruise whose
+    ramps fell inside the first and last interval (IPOPT: local infeasibility).  With
+    the warm start's acceleration lowered (``_phase_speed``) it plans, and on a line
+    this short the path-following optimum is the joint-space one: Ruckig's, which no
+    timing of any path can beat."""
+    z = robot.adept_z
+    jp = waypoint_path([[0.0, 0.0, z], [length, 0.0, z]], 0.0).joint_path(robot)
+    traj = plan_casadi_jerk(jp, robot)
+    assert traj.verify(robot).ok
+    T_ruckig = get("ruckig")(jp, robot).duration
+    assert T_ruckig * (1 - 1e-6) <= traj.duration <= T_ruckig * (1 + 1e-3)
+
+
+def test_a_jerk_limit_low_against_the_acceleration_limit(robot, small):
+    """J = 6 rad/s³ with A = 150 rad/s² (an S-curve reaches at most √(V·J) ≈ 7 rad/s²):
+    the same failure of the warm start, the same remedy.  Ruckig (joint space, not on
+    the path) bounds the duration from below."""
+    from delta_opt.robot import Limits
+    L = robot.limits
+    slow = robot.with_limits(Limits(L.max_velocity, L.max_acceleration,
+                                    tuple(np.asarray(L.max_jerk) / 1000.0)))
+    traj = plan_casadi_jerk(small, slow)
+    assert traj.verify(slow).ok
+    assert traj.duration >= get("ruckig")(small, slow).duration * (1 - 1e-6)
+
+
+def test_the_warm_start_window_stays_within_a_few_motion_times(robot, small):
+    """``_phase_speed`` lowers the acceleration only where the smoothing window would
+    exceed ``MAX_WINDOW_RATIO`` motion times; elsewhere it is TOPP-RA's profile."""
+    from delta_opt.planners._casadi_warm import (MAX_WINDOW_RATIO, _jerk_scale,
+                                                 _phase_speed, _timing, _toppra_speed,
+                                                 _window)
+    from delta_opt.robot import Limits
+    lim = robot.limits.as_array()
+    s, sd, js = _phase_speed(small, robot.limits, lim, 60)
+    s0, sd0 = _toppra_speed(small, robot.limits, 60)
+    np.testing.assert_array_equal(sd, sd0)             # ratio below the bound: as is
+    L = robot.limits
+    low_jerk = Limits(L.max_velocity, L.max_acceleration,
+                      tuple(np.asarray(L.max_jerk) / 1000.0))
+    lim_low = low_jerk.as_array()
+    s1, sd1 = _toppra_speed(small, low_jerk, 60)
+    _, t1, acc1 = _timing(s1, sd1)
+    assert _window(acc1, _jerk_scale(small, lim_low, s1)) / t1[-1] > 10 * MAX_WINDOW_RATIO
+    s2, sd2, js2 = _phase_speed(small, low_jerk, lim_low, 60)
+    _, t2, acc2 = _timing(s2, sd2)
+    assert _window(acc2, js2) / t2[-1] <= MAX_WINDOW_RATIO
+
+
 def test_duals_carried_to_a_finer_grid_have_its_shape(g2_plan):
     from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners.casadi_jerk import _map_duals

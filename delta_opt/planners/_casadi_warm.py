@@ -8,6 +8,8 @@ and :meth:`Profile.time_of` (where to put the nodes).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Any
 
@@ -134,21 +136,32 @@ def _jerk_speed_cap(path: JointPath, limits: Array, gp: Array, c: float,
     return np.minimum(out, 1e15)
 
 
-def _smooth_phase(s: Array, sd: Array, s0: float, jerk_scale: float,
-                  samples: int = 2000) -> tuple[Array, Array, Array, Array]:
-    """A rest-to-rest velocity-and-acceleration profile made jerk-bounded by averaging
-    ṡ(t) over a moving window of width w = 2·max|s̈|/J_s: the window keeps the distance
-    (the area under ṡ) and the rest at both ends, bounds the acceleration by the
-    original's and the jerk by 2·max|s̈|/w = J_s."""
+def _timing(s: Array, sd: Array) -> tuple[Array, Array, Array]:
+    """Interval durations, node times and accelerations of a TOPP-RA profile ṡ(s)
+    (ṡ linear in t on each interval)."""
     ds = np.diff(s)
     vm = sd[:-1] + sd[1:]
     dt = np.where(vm > 0, 2 * ds / np.where(vm > 0, vm, 1.0), np.inf)
     if not np.all(np.isfinite(dt)):
         raise InfeasibleError("TOPP-RA warm start has a zero speed inside a phase "
                               "(the path cannot be traversed under the limits)")
-    t = np.concatenate([[0.0], np.cumsum(dt)])      # ṡ is linear in t on each interval
-    acc = np.diff(sd) / dt
-    w = max(2.0 * float(np.abs(acc).max()) / jerk_scale, 1e-6 * t[-1])
+    return dt, np.concatenate([[0.0], np.cumsum(dt)]), np.diff(sd) / dt
+
+
+def _window(acc: Array, jerk_scale: float) -> float:
+    """Width [s] of the moving average that bounds the jerk of a profile with the
+    accelerations ``acc`` by the path jerk scale J_s (see :func:`_smooth_phase`)."""
+    return 2.0 * float(np.abs(acc).max()) / jerk_scale
+
+
+def _smooth_phase(s: Array, sd: Array, s0: float, jerk_scale: float,
+                  samples: int = 2000) -> tuple[Array, Array, Array, Array]:
+    """A rest-to-rest velocity-and-acceleration profile made jerk-bounded by averaging
+    ṡ(t) over a moving window of width w = 2·max|s̈|/J_s: the window keeps the distance
+    (the area under ṡ) and the rest at both ends, bounds the acceleration by the
+    original's and the jerk by 2·max|s̈|/w = J_s."""
+    dt, t, acc = _timing(s, sd)
+    w = max(_window(acc, jerk_scale), 1e-6 * t[-1])
     T = t[-1] + w
     tf = np.linspace(0.0, T, samples)
 
@@ -176,6 +189,40 @@ def _jerk_scale(path: JointPath, limits: Array, s: Array) -> float:
         return float(np.min(limits[2][None, :] / np.maximum(q1, 1e-300)))
 
 
+#: the smoothing window may be at most this many times the TOPP-RA phase's duration
+#: (the 8 benchmark paths: up to 2.1, on their short phases between stops)
+MAX_WINDOW_RATIO = 4.0
+
+
+def _phase_speed(sub: JointPath, lim: Any, limits: Array, n: int
+                 ) -> tuple[Array, Array, float]:
+    """TOPP-RA's ṡ(s) of one phase (see :func:`_toppra_speed`) and its path jerk scale,
+    with the acceleration limits lowered where TOPP-RA's accelerations need a
+    smoothing window much longer than the motion.
+
+    That happens when the jerk limit is low against the acceleration limit for the
+    phase's length (a 10 µm move, or J = 6 rad/s³ with A = 150 rad/s²): the window
+    average of a 1 ms bang-bang motion over 50 ms is then a cruise at constant speed
+    with ramps inside the first and last interval, which no grid's start represents
+    (IPOPT ended in a point of local infeasibility).  A lower acceleration lengthens
+    the motion (∝ κ^-1/2) and shortens the window (∝ κ), so the window ratio falls as
+    κ^3/2 where the acceleration limit acts (slower where the velocity limit does), so
+    each pass aims at half the bound and a few passes bring it below."""
+    from ..robot import Limits
+    js = math.nan
+    for _ in range(6):
+        sg, sd = _toppra_speed(sub, lim, n)
+        js = _jerk_scale(sub, limits, sg)
+        _, t, acc = _timing(sg, sd)
+        ratio = _window(acc, js) / t[-1]
+        if ratio <= MAX_WINDOW_RATIO:
+            break
+        kappa = (0.5 * MAX_WINDOW_RATIO / ratio) ** (2.0 / 3.0)
+        lim = Limits(lim.max_velocity, tuple(np.asarray(lim.max_acceleration) * kappa),
+                     lim.max_jerk)
+    return sg, sd, js
+
+
 def toppra_profile(path: JointPath, robot: Any, stops: Array, grid: int) -> Profile:
     """Warm start: TOPP-RA on each phase between stops, averaged for jerk (see
     :func:`_smooth_phase`), slowed down uniformly where its velocity is too high (see
@@ -188,8 +235,7 @@ def toppra_profile(path: JointPath, robot: Any, stops: Array, grid: int) -> Prof
         s0, s1 = stops[i], stops[i + 1]
         n = max(8, round(grid * (s1 - s0) / L))
         sub = SubPath(path, s0, s1)
-        sg, sd = _toppra_speed(sub, robot.limits, n)
-        js = _jerk_scale(sub, limits, sg)
+        sg, sd, js = _phase_speed(sub, robot.limits, limits, n)
         tf, sf, v, a = _smooth_phase(sg + s0, sd, s0, js)
         start = 0 if i == 0 else 1
         ts.append(tf[start:] + t_off)
