@@ -219,10 +219,12 @@ def test_bad_input():
     jp = LINE.joint_path(SEED)
     with pytest.raises(ValidationError, match="valid options"):
         plan_toppra(jp, SEED, gird=50)
-    with pytest.raises(ValidationError, match="strictly increasing"):
-        plan_toppra(jp, SEED, grid=[0.0, 0.2, 0.1, jp.length])
-    with pytest.raises(ValidationError, match="path length"):
-        plan_toppra(jp, SEED, grid=[0.0, 0.1, 0.2])
+    # the values are printed as numbers (numpy 2 would show "np.float64(0.2)")
+    with pytest.raises(ValidationError,
+                       match=r"strictly increasing: grid\[2\] = 0\.1 <= grid\[1\] = 0\.2$"):
+        plan_toppra(jp, SEED, grid=np.array([0.0, 0.2, 0.1, jp.length]))
+    with pytest.raises(ValidationError, match=r"path length [0-9.]+, got 0\.0 … 0\.2$"):
+        plan_toppra(jp, SEED, grid=np.array([0.0, 0.1, 0.2]))
     with pytest.raises(ValidationError, match=">= 2"):
         plan_toppra(jp, SEED, grid=1)
     with pytest.raises(ValidationError, match="interval_samples"):

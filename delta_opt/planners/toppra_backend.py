@@ -144,11 +144,11 @@ def make_grid(path: JointPath, grid: int | ArrayLike, adaptive: bool = True) -> 
     d = np.diff(g)
     if np.any(d <= 0):
         k = int(np.argmax(d <= 0))
-        raise ValidationError(f"`grid` must be strictly increasing: grid[{k + 1}] = {g[k + 1]!r} "
-                              f"<= grid[{k}] = {g[k]!r}")
+        raise ValidationError(f"`grid` must be strictly increasing: grid[{k + 1}] = {float(g[k + 1])!r} "
+                              f"<= grid[{k}] = {float(g[k])!r}")
     if abs(g[0]) > 1e-12 or abs(g[-1] - L) > 1e-9 * max(1.0, L):
-        raise ValidationError(f"`grid` must run from 0 to the path length {L!r}, "
-                              f"got {g[0]!r} … {g[-1]!r}")
+        raise ValidationError(f"`grid` must run from 0 to the path length {float(L)!r}, "
+                              f"got {float(g[0])!r} … {float(g[-1])!r}")
     g = g.copy()
     g[0], g[-1] = 0.0, L
     return g

@@ -413,7 +413,7 @@ def along_path(path: "CartesianPath | JointPath", robot: "DeltaRobot",
             raise ValidationError("`stops` must be a 1-D array of finite path parameters")
         for i, x in enumerate(st):
             if not 0 < x < length:
-                raise ValidationError(f"`stops[{i}]` = {x!r} must be inside (0, {length})")
+                raise ValidationError(f"`stops[{i}]` = {float(x)!r} must be inside (0, {length})")
         missing = [x for x in tan_jumps if not np.any(np.abs(st - x) < 1e-9 * length)]
         if missing:
             raise InfeasibleError(f"the path's tangent jumps at s = {missing} m: the law must "

@@ -55,7 +55,7 @@ def _as_times(x: ArrayLike, lo: float, hi: float, name: str) -> tuple[Array, boo
     slack = 1e-9 * max(1.0, hi - lo)
     bad = ~np.isfinite(xa) | (xa < lo - slack) | (xa > hi + slack)
     if np.any(bad):
-        raise ValidationError(f"`{name}` = {xa[bad][0]!r} is outside [{lo}, {hi}]")
+        raise ValidationError(f"`{name}` = {float(xa[bad][0])!r} is outside [{lo}, {hi}]")
     return np.clip(xa, lo, hi), scalar
 
 

@@ -253,7 +253,7 @@ def _joint_vector(q: ArrayLike, name: str, joint_range: tuple[float, float] | No
         lo, hi = joint_range
         for i, x in enumerate(arr):
             if not lo <= x <= hi:
-                raise WorkspaceError(f"`{name}[{i}]` = {x!r} rad is outside the joint range "
+                raise WorkspaceError(f"`{name}[{i}]` = {float(x)!r} rad is outside the joint range "
                                      f"[{lo:.6g}, {hi:.6g}] rad")
     return arr
 

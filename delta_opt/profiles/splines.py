@@ -89,20 +89,20 @@ def check_knots(t: ArrayLike, q: ArrayLike, min_points: int = 2,
                               f"{len(ta)} times")
     bad = np.flatnonzero(~np.isfinite(ta))
     if len(bad):
-        raise ValidationError(f"`{t_name}[{bad[0]}]` = {ta[bad[0]]!r} is not finite")
+        raise ValidationError(f"`{t_name}[{bad[0]}]` = {float(ta[bad[0]])!r} is not finite")
     qa2 = qa.reshape(len(ta), -1)
     bad = np.argwhere(~np.isfinite(qa2))
     if len(bad):
         i = int(bad[0][0])
         raise ValidationError(f"`{q_name}[{i}]` = {qa2[i].tolist()} has a non-finite value")
     if abs(ta[0]) > 1e-12:
-        raise ValidationError(f"`{t_name}[0]` = {ta[0]!r} must be 0 (trajectories start at t = 0)")
+        raise ValidationError(f"`{t_name}[0]` = {float(ta[0])!r} must be 0 (trajectories start at t = 0)")
     dt = np.diff(ta)
     bad = np.flatnonzero(~(dt > 0))
     if len(bad):
         i = int(bad[0])
         raise ValidationError(f"`{t_name}` must be strictly increasing: `{t_name}[{i + 1}]` = "
-                              f"{ta[i + 1]!r} <= `{t_name}[{i}]` = {ta[i]!r}")
+                              f"{float(ta[i + 1])!r} <= `{t_name}[{i}]` = {float(ta[i])!r}")
     return ta, qa2.copy(), scalar
 
 
@@ -114,7 +114,7 @@ def boundary_value(value: ArrayLike, name: str, m: int) -> Array:
     arr = np.broadcast_to(arr, (m,)).astype(float)
     bad = np.flatnonzero(~np.isfinite(arr))
     if len(bad):
-        raise ValidationError(f"`{name}[{bad[0]}]` = {arr[bad[0]]!r} must be finite")
+        raise ValidationError(f"`{name}[{bad[0]}]` = {float(arr[bad[0]])!r} must be finite")
     return arr
 
 
