@@ -734,3 +734,38 @@ def test_a_failed_nlp_with_rows_left_out_is_solved_again_with_all(g2, robot, g2_
     assert traj.info["rows_left_out"] == 0
     assert traj.duration == pytest.approx(g2_full_plan.duration, rel=1e-6)
     assert traj.verify(robot).ok
+
+
+def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_plan,
+                                                               monkeypatch):
+    """A warm re-solve (adaptive μ from 1e-6, old multipliers) that fails is retried
+    from the same start with the cold solver (monotone μ from 0.1, no multipliers):
+    the adaptive fallback of a failed cold solve would repeat the failed strategy
+    (measured on a random 5-point path with 0.12 mm blends, grid 48: 1000 + 1000
+    iterations in certify round 2; cold: 109).  The failure is forced here on the
+    first warm solve."""
+    from delta_opt.planners import casadi_jerk as cj
+    run, get_solver = cj._run, cj.nlp.get_solver
+    failed, calls = [], []
+
+    def failing(solver, args):
+        sol, status, it, dt = run(solver, args)
+        if not failed and "lam_x0" in args:
+            failed.append(status)
+            return sol, "Maximum_Iterations_Exceeded", it, dt
+        return sol, status, it, dt
+
+    def recording(N, m, opts, reg, warm=False, fallback=False, keep=None):
+        calls.append((warm, fallback, bool(failed)))
+        return get_solver(N, m, opts, reg, warm=warm, fallback=fallback, keep=keep)
+
+    monkeypatch.setattr(cj, "_run", failing)
+    monkeypatch.setattr(cj.nlp, "get_solver", recording)
+    traj = plan_casadi_jerk(g2, robot, grid=80)
+    assert failed
+    after = [(w, f) for w, f, done in calls if done]
+    assert after[0] == (False, False)                 # the cold solver, not the fallback
+    assert [s.get("fallback_after") for s in traj.info["solves"]].count(
+        "Maximum_Iterations_Exceeded") == 1
+    assert traj.verify(robot).ok
+    assert traj.duration == pytest.approx(g2_plan.duration, rel=1e-5)

@@ -742,10 +742,13 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         if status not in _OK or not np.all(np.isfinite(x)):
             # IPOPT can end in a point of local infeasibility (measured: irb360, g2
             # Adept path, grid 40, from the TOPP-RA guess): retry once from the same
-            # start with the other barrier strategy and no multipliers
+            # start with the other barrier strategy and no multipliers: adaptive μ
+            # after a cold start, the cold solver's monotone μ after a warm one
+            # (measured: a random 5-point path with 0.12 mm blends, grid 48, round 2:
+            # 1000 iterations warm, 1000 adaptive without multipliers, 109 cold)
             tb = time.perf_counter()
-            alt, _, built = nlp.get_solver(N, m, opts, regularisation, fallback=True,
-                                           keep=keep)
+            alt, _, built = nlp.get_solver(N, m, opts, regularisation,
+                                           fallback=lam_start is None, keep=keep)
             build_time += time.perf_counter() - tb if built else 0.0
             args.update(x0=x_start)
             args.pop("lam_x0", None)
