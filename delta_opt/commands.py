@@ -117,6 +117,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
         if method not in available():
             raise ValidationError(f"unknown method {method!r}; valid: "
                                   + ", ".join(available() + ["law:poly4567", "law:scurve", "..."]))
+        if (method == "ocp") != (tf.kind == "pick-place"):
+            raise ValidationError(
+                "method 'ocp' chooses the path around the keep-out boxes: it needs a "
+                "pick-place task" if method == "ocp" else
+                f"method {method!r} times the path through the task's points: it needs a "
+                "waypoints task (a pick-place task is planned by 'ocp')")
         problem = tf.problem
         if tf.kind == "waypoints" and method != "ruckig":
             problem = tf.problem.joint_path(robot)

@@ -19,6 +19,11 @@ Schema (keys in ``[]`` are optional)::
     [servo_period: 0.001]           # s
     [units: arm]                    # arm (rad) or motor (deg through the gear) in the CSV
     [output: trajectory.csv]
+    [options: {grid: 320}]          # keyword options of the planner (see its docstring)
+
+Every mapping is checked for unknown keys (a misspelt one is an error naming the valid
+ones), and the method must suit the task: the path-following planners and laws time
+the path through the waypoints, ``ocp`` chooses a path around a pick-place task's boxes.
 """
 
 from __future__ import annotations
@@ -85,6 +90,7 @@ def _robot(spec: Any) -> DeltaRobot:
         return DeltaRobot.preset(spec)
     if not isinstance(spec, dict):
         raise ValidationError("task file: `robot` must be a preset name or a mapping")
+    _known(spec, "`robot` (a preset)" if "preset" in spec else "`robot` (a geometry)")
     if "preset" in spec:
         robot = DeltaRobot.preset(spec["preset"])
         if "limits" in spec:
@@ -128,13 +134,38 @@ def load(path: str | Path) -> TaskFile:
     return parse(doc)
 
 
+#: the keys a task file may have, at each place: a misspelt key (``grid`` for
+#: ``options: {grid: …}``, ``limts``, ``tolerence``) is an error, never ignored
+_KEYS = {"the top level": ("robot", "limits", "method", "task", "servo_period", "units", "output",
+                     "options"),
+         "`robot` (a preset)": ("preset", "limits"),
+         "`robot` (a geometry)": ("base_radius", "platform_radius", "upper_arm", "forearm",
+                                  "joint_range_deg", "gear_ratio", "motor_offset_deg",
+                                  "adept_z", "limits", "name"),
+         "`task` (waypoints)": ("type", "points", "units", "tolerance", "style"),
+         "`task` (pick-place)": ("type", "pick", "place", "boxes", "units", "name"),
+         "`task.boxes[]`": ("lower", "upper")}
+
+
+def _known(d: dict[str, Any], where: str) -> None:
+    unknown = sorted(set(d) - set(_KEYS[where]))
+    if unknown:
+        raise ValidationError(f"task file: unknown key(s) {', '.join(map(repr, unknown))} in "
+                              f"{where} (valid: {', '.join(_KEYS[where])})")
+
+
 def parse(doc: dict[str, Any]) -> TaskFile:
+    if not isinstance(doc, dict):
+        raise ValidationError("task file: must be a mapping with at least the key `task`")
+    _known(doc, "the top level")
     robot = _robot(doc.get("robot", "seed"))
     if "limits" in doc:
         robot = robot.with_limits(_limits(doc["limits"], robot.limits, "limits"))
     method = str(doc.get("method", "casadi-jerk"))
     task = _need(doc, "task", "")
     kind = _need(task, "type", "task.")
+    if f"`task` ({kind})" in _KEYS:
+        _known(task, f"`task` ({kind})")
     unit = task.get("units", "m")
     if unit not in _LENGTH:
         raise ValidationError(f"task file: `task.units` = {unit!r} must be one of: m, mm")
@@ -158,6 +189,8 @@ def parse(doc: dict[str, Any]) -> TaskFile:
         from .tasks import Box, PickPlaceTask
         boxes = []
         for i, b in enumerate(task.get("boxes", [])):
+            if isinstance(b, dict):
+                _known(b, "`task.boxes[]`")
             lo = _vec(_need(b, "lower", f"task.boxes[{i}]."), f"task.boxes[{i}].lower", k)
             hi = _vec(_need(b, "upper", f"task.boxes[{i}]."), f"task.boxes[{i}].upper", k)
             lo = np.where(np.isinf(lo), -np.inf, lo)
@@ -180,4 +213,11 @@ def parse(doc: dict[str, Any]) -> TaskFile:
         raise ValidationError(f"task file: `servo_period` = {sp!r} must be a number > 0 [s]")
     return TaskFile(robot=robot, method=method, kind=kind, problem=problem,
                     servo_period=float(sp), units=units, output=doc.get("output"),
-                    options=dict(doc.get("options", {})))
+                    options=_options(doc.get("options", {})))
+
+
+def _options(d: Any) -> dict[str, Any]:
+    if not isinstance(d, dict):
+        raise ValidationError(f"task file: `options` must be a mapping of planner options, "
+                              f"got {d!r}")
+    return dict(d)

@@ -106,6 +106,25 @@ def test_plan_json_output_and_exit_status_on_violation(tmp_path):
     ("robot: seed\nmethod: warp\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
      "unknown method 'warp'"),
     ("[1, 2", "not valid YAML"),
+    # a misspelt key is an error, never ignored (a planner option belongs in `options`)
+    ("grid: 80\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "unknown key(s) 'grid' in the top level (valid: robot, limits, method, task,"),
+    ("robot: {preset: seed, limts: {max_jerk: 5}}\n"
+     "task: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "unknown key(s) 'limts' in `robot` (a preset) (valid: preset, limits)"),
+    ("task: {type: waypoints, tolerence: 0.001, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "unknown key(s) 'tolerence' in `task` (waypoints)"),
+    ("method: ocp\ntask: {type: pick-place, pick: [-0.1,0,-0.42], place: [0.1,0,-0.42],"
+     " boxes: [{lower: [0,0,0], uper: [1,1,1]}]}\n", "unknown key(s) 'uper' in `task.boxes[]`"),
+    ("options: [1]\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "`options` must be a mapping"),
+    ("options: {gird: 80}\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "unknown option(s) 'gird'"),
+    # the method and the kind of task must match
+    ("method: toppra\ntask: {type: pick-place, pick: [-0.1,0,-0.42], place: [0.1,0,-0.42]}\n",
+     "method 'toppra' times the path through the task's points: it needs a waypoints task"),
+    ("method: ocp\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
+     "method 'ocp' chooses the path around the keep-out boxes: it needs a pick-place task"),
 ])
 def test_bad_task_files_give_one_clear_line(tmp_path, text, message):
     task = write(tmp_path / "bad.yaml", text)
