@@ -127,6 +127,27 @@ def test_between_the_unconstrained_and_the_sharp_fixed_path_bounds(seed, adept):
     assert traj.duration < 0.85 * sum(legs)
 
 
+@pytest.mark.parametrize("pick, place", [
+    ([-0.1, 0.0, -0.42], [0.1, 0.0, -0.42]),      # across, nothing in the way
+    ([0.0, 0.0, -0.42], [0.0, 0.0, -0.37]),       # straight up
+])
+def test_a_task_without_a_box_in_the_way(seed, pick, place):
+    """No box: every phase's half-spaces are empty and the corner guess's points
+    coincide (pick, pick, place, place); its zero-length segments made a NaN guess
+    (a ValidationError about `q`[0]), they are rests now.  With nothing to keep out,
+    the optimum is the unconstrained rest-to-rest motion, which the OCP reaches as its
+    mesh is refined once phases A and C are idle (``_idle_phases``; before, IPOPT put
+    the motion into a 4-interval phase, 4.9 % slower going up at any mesh).  Measured
+    0.04 % and 0.02 % above it at 60 intervals, ≤ 0.01 % at 120."""
+    task = PickPlaceTask(pick=pick, place=place)
+    lower = unconstrained_bound(task, seed)
+    for n, gap in ((60, 1e-3), (120, 2e-4)):
+        traj = plan_ocp(task, seed, intervals=n)
+        assert traj.verify(seed).ok
+        assert traj.info["phase_durations"][0] == traj.info["phase_durations"][2] == 1e-4
+        assert lower * (1 - 1e-6) <= traj.duration <= (1 + gap) * lower
+
+
 def test_loop_closure_points_agree_with_numpy_fk(seed, adept):
     _, traj = adept
     sol = traj.ocp_solution

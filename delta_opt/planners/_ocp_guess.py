@@ -47,12 +47,26 @@ def ruckig_rest_to_rest(q0: Array, q1: Array, limits: Array) -> Any:
     return traj
 
 
+#: a segment between coinciding points (a phase with nothing to pass: no box, or both
+#: passage points on one spot) holds still for this share of the others' time, so
+#: that every phase of the guess has a positive duration
+HOLD_SHARE = 0.02
+
+
 def ruckig_segments(q_points: Array, limits: Array) -> tuple[Array, Callable[[Array, int], Array]]:
     """Rest-to-rest ruckig segments through joint points (K+1, 3): durations (K,) and
     a sampler ``f(t, order)`` for order 0–3 (jerk by differencing each segment's
-    acceleration over 1 µs, only used for a guess)."""
-    segs = [ruckig_rest_to_rest(a, b, limits) for a, b in itertools.pairwise(q_points)]
-    durs = np.array([s.duration for s in segs])
+    acceleration over 1 µs, only used for a guess).  Between two equal points the
+    segment is a rest of ``HOLD_SHARE`` of the other segments' total time."""
+    pairs = list(itertools.pairwise(np.asarray(q_points, dtype=float)))
+    segs = [None if np.allclose(a, b, rtol=0.0, atol=1e-12) else
+            ruckig_rest_to_rest(a, b, limits) for a, b in pairs]
+    moving = sum(s.duration for s in segs if s is not None)
+    if moving <= 0:
+        from ..errors import ValidationError
+        raise ValidationError("the guess's points all coincide: nothing to plan")
+    hold = HOLD_SHARE * moving
+    durs = np.array([hold if s is None else s.duration for s in segs])
     starts = np.concatenate([[0.0], np.cumsum(durs)])
 
     def f(t: Array, order: int) -> Array:
@@ -61,6 +75,9 @@ def ruckig_segments(q_points: Array, limits: Array) -> tuple[Array, Callable[[Ar
         idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segs) - 1)
         for i, ti in enumerate(t):
             s = segs[idx[i]]
+            if s is None:                       # at rest on the point
+                out[i] = pairs[idx[i]][0] if order == 0 else 0.0
+                continue
             tl = float(np.clip(ti - starts[idx[i]], 0.0, s.duration))
             if order < 3:
                 out[i] = s.at_time(tl)[order]

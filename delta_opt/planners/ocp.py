@@ -367,10 +367,28 @@ class _Attempt:
     violation: float
 
 
+def _idle_phases(phases: tuple[M.Phase, ...]) -> list[int]:
+    """Indices of phases A and C when no box is in the way: A, B and C then hold the
+    same half-spaces (none without boxes) and no height, so how the motion is shared
+    among them is arbitrary, and IPOPT put it all into a phase of 4 intervals
+    (measured: a 50 mm move straight up, 4.9 % slower than the rest-to-rest optimum,
+    at any mesh).  Their durations are fixed at the floor: the motion, and the mesh
+    with it, goes to B."""
+    names = [p.name for p in phases]
+    A, B, C = (phases[names.index(n)] for n in "ABC")
+    if all(p.halfspaces == B.halfspaces and p.lateral is None and p.end_min_z is None
+           and p.start_min_z is None for p in (A, B, C)):
+        return [names.index("A"), names.index("C")]
+    return []
+
+
 def _solve(nlp: M.BuiltNLP, robot: DeltaRobot, phases: tuple[M.Phase, ...], q0: Array,
            q1: Array, x0: Array, margin: float, lateral_tolerance: float, name: str,
            lam: tuple[Array, Array] | None = None) -> _Attempt:
     b = M.bounds(nlp, robot, phases, q0, q1, margin, lateral_tolerance)
+    iT = np.arange(b["lbx"].size)[nlp.layout.iT]       # the phase durations
+    for i in _idle_phases(phases):
+        b["ubx"][iT[i]] = b["lbx"][iT[i]]
     x0 = np.clip(x0, b["lbx"], b["ubx"])
     kw: dict[str, Any] = dict(x0=x0, **b)
     if lam is not None:
