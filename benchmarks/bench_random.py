@@ -10,8 +10,14 @@ waypoints) and the CasADi jerk-limited planner.
 Reports each planner's success rate and the number of *verified* limit violations among
 the successes (must be 0), with the planning time per task size.
 
+``--random-limits`` also draws, per task, the joint limits (the same for the three
+joints: V = 10^U(0, 1.7) rad/s, A = V·10^U(0.5, 2.5) rad/s², J = A·10^U(0.5, 2.5) rad/s³,
+so from slow and jerk-dominated to fast and acceleration-dominated robots) and the
+corner tolerance (10^U(-4, -2.7) m: 0.1-2 mm blends), seeded by the task.
+
     python benchmarks/bench_random.py --tasks 200          # writes results/random.json
     python benchmarks/bench_random.py --tasks 100 --style arc --out results/random_arc.json
+    python benchmarks/bench_random.py --tasks 100 --random-limits --out results/random_limits.json
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from delta_opt import DeltaOptError, DeltaRobot
+from delta_opt import DeltaOptError, DeltaRobot, Limits
 from delta_opt.paths import waypoint_path
 from delta_opt.planners import plan
 from delta_opt.tasks import random_waypoints
@@ -33,11 +39,28 @@ from delta_opt.tasks import random_waypoints
 OUT = Path(__file__).parent / "results" / "random.json"
 
 
+def random_limits(k: int) -> tuple[Limits, float]:
+    """Task k's joint limits and corner tolerance [m] for ``--random-limits``."""
+    rng = np.random.default_rng(1_000_000 + k)
+    v = 10 ** rng.uniform(0.0, 1.7)
+    a = v * 10 ** rng.uniform(0.5, 2.5)
+    j = a * 10 ** rng.uniform(0.5, 2.5)
+    return Limits((v,) * 3, (a,) * 3, (j,) * 3), float(10 ** rng.uniform(-4.0, -2.7))
+
+
 def run(robot: DeltaRobot, k: int, max_points: int = 10,
-        planners: list[str] | None = None, style: str = "g2") -> list[dict]:
+        planners: list[str] | None = None, style: str = "g2",
+        random_limits_: bool = False) -> list[dict]:
     n = 3 + k % (max_points - 2)
     pts = random_waypoints(robot, n, seed=k, style=style)   # sets whose blends fit
-    path = waypoint_path(pts, 0.002, style)
+    tolerance = 0.002
+    extra = {}
+    if random_limits_:
+        lim, tolerance = random_limits(k)
+        robot = robot.with_limits(lim)
+        extra = {"limits": [lim.max_velocity[0], lim.max_acceleration[0], lim.max_jerk[0]],
+                 "tolerance": tolerance}
+    path = waypoint_path(pts, tolerance, style)
     jp = path.joint_path(robot)
     rows = []
     for name, problem, kw, limited in (("toppra", jp, {}, ("velocity", "acceleration")),
@@ -47,7 +70,7 @@ def run(robot: DeltaRobot, k: int, max_points: int = 10,
                                         ("velocity", "acceleration", "jerk"))):
         if planners and name not in planners:
             continue
-        row = dict(robot=robot.name, seed=k, n=n, planner=name, style=style)
+        row = dict(robot=robot.name, seed=k, n=n, planner=name, style=style, **extra)
         t0 = time.perf_counter()
         try:
             traj = plan(name, problem, robot, **kw)
@@ -75,6 +98,8 @@ def main() -> None:
                     help="keep the rows already in --out and continue with the next seed")
     ap.add_argument("--style", choices=["g2", "arc"], default="g2",
                     help="corner blends of the random paths (default g2)")
+    ap.add_argument("--random-limits", action="store_true",
+                    help="draw each task's joint limits and corner tolerance (see above)")
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--planner", action="append", choices=["toppra", "ruckig", "casadi-jerk"],
                     help="run only these planners; with --resume their rows in --out are "
@@ -87,6 +112,10 @@ def main() -> None:
         if old.get("style", "g2") != args.style:
             raise SystemExit(f"--resume: {args.out} holds {old.get('style', 'g2')} paths, "
                              f"not --style {args.style}")
+        if old.get("random_limits", False) != args.random_limits:
+            raise SystemExit(f"--resume: {args.out} was run "
+                             f"{'with' if old.get('random_limits') else 'without'} "
+                             "--random-limits")
         rows = old["rows"]
         earlier = old.get("commands", [old["command"]] if "command" in old else [])
         if args.planner:
@@ -99,7 +128,8 @@ def main() -> None:
         for k in range(args.tasks):
             if k in done:
                 continue
-            rows.extend(run(robot, k, args.max_points, args.planner, args.style))
+            rows.extend(run(robot, k, args.max_points, args.planner, args.style,
+                            args.random_limits))
             if k % 10 == 9:
                 print(f"{name}: {k + 1}/{args.tasks} tasks, {time.perf_counter() - t_start:.0f} s",
                       flush=True)
@@ -125,6 +155,7 @@ def main() -> None:
         for k, v in vars(args).items() if v)
     doc = dict(date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                machine=f"{platform.machine()}, {platform.python_version()}", style=args.style,
+               random_limits=args.random_limits,
                command=command, commands=earlier + [command], summary=summary, rows=rows)
     Path(args.out).write_text(json.dumps(doc, indent=1))
     for key, s in summary.items():
