@@ -769,3 +769,39 @@ def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_pla
         "Maximum_Iterations_Exceeded") == 1
     assert traj.verify(robot).ok
     assert traj.duration == pytest.approx(g2_plan.duration, rel=1e-5)
+
+
+def test_a_tight_blend_the_smoothed_start_passes_far_too_fast():
+    """bench_random --random-limits, irb360 task 19 (6 points, 0.26 mm g2 blends,
+    V = 2.1 rad/s, A = 23 rad/s², J = 762 rad/s³): the moving average of the warm start
+    carried the lines' speed into the blends, the uniform stretch that fixed it was
+    ρ = 68 and IPOPT stopped at 1000 + 1000 iterations on grid 56.  Slowed down at the
+    tight spots instead (``_slow_at_tight_spots``), it plans."""
+    from delta_opt.robot import Limits
+    irb = DeltaRobot.preset("irb360")
+    robot = irb.with_limits(Limits((2.1370474421861823,) * 3, (23.238712532316253,) * 3,
+                                   (762.3438256418417,) * 3))
+    pts = random_waypoints(irb, 6, seed=19, style="g2")
+    jp = waypoint_path(pts, 0.0002552501117457521, "g2").joint_path(robot)
+    traj = plan_casadi_jerk(jp, robot, grid=56)
+    assert traj.verify(robot).ok
+
+
+def test_the_tight_spot_slow_down_leaves_an_ordinary_start_as_it_is(g2, robot):
+    """Below ``RHO_TIGHT`` the smoothed profile is returned unchanged (the benchmark
+    paths and bench_random's preset tasks stay below it: at most 11.7)."""
+    from delta_opt.planners import _casadi_warm as cw
+    calls = []
+    orig = cw._slow_at_tight_spots
+
+    def spy(path, limits, t, s, v, a, js):
+        out = orig(path, limits, t, s, v, a, js)
+        calls.append(out[0] is t and out[1] is v and out[2] is a)
+        return out
+
+    try:
+        cw._slow_at_tight_spots = spy
+        cw.toppra_profile(g2, robot, np.array([0.0, g2.length]), 100)
+    finally:
+        cw._slow_at_tight_spots = orig
+    assert calls == [True]

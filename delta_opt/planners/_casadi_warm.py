@@ -9,7 +9,6 @@ and :meth:`Profile.time_of` (where to put the nodes).
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from typing import Any
 
@@ -204,10 +203,11 @@ def _phase_speed(sub: JointPath, lim: Any, limits: Array, n: int
     phase's length (a 10 µm move, or J = 6 rad/s³ with A = 150 rad/s²): the window
     average of a 1 ms bang-bang motion over 50 ms is then a cruise at constant speed
     with ramps inside the first and last interval, which no grid's start represents
-    (IPOPT ended in a point of local infeasibility).  A lower acceleration lengthens
-    the motion (∝ κ^-1/2) and shortens the window (∝ κ), so the window ratio falls as
-    κ^3/2 where the acceleration limit acts (slower where the velocity limit does), so
-    each pass aims at half the bound and a few passes bring it below."""
+    (IPOPT ended in a point of local infeasibility).  Scaling the acceleration limits
+    by κ < 1 lengthens the motion (∝ κ^-1/2) and shortens the window (∝ κ): the ratio
+    falls as κ^3/2 where the acceleration limit acts, more slowly where the velocity
+    limit does.  Each pass therefore aims at half the bound; 2-5 passes were needed
+    (measured on 10 µm - 0.1 m moves with the jerk limit 10²-10⁵ times lower)."""
     from ..robot import Limits
     js = math.nan
     for _ in range(6):
@@ -221,6 +221,61 @@ def _phase_speed(sub: JointPath, lim: Any, limits: Array, n: int
         lim = Limits(lim.max_velocity, tuple(np.asarray(lim.max_acceleration) * kappa),
                      lim.max_jerk)
     return sg, sd, js
+
+
+#: a smoothed phase is slowed down locally where one of its samples needs a time stretch
+#: above this.  Measured: at most 4.2 on the 8 benchmark paths and 11.7 on bench_random's
+#: preset tasks (irb360, g2), whose plans therefore do not change; 20-460 on random-limit
+#: tasks where IPOPT stopped at 1000 iterations from the uniformly stretched start
+#: (lower thresholds, which would change those plans, were not evaluated)
+RHO_TIGHT = 16.0
+
+
+def _slow_at_tight_spots(path: JointPath, limits: Array, t: Array, s: Array, v: Array,
+                         a: Array, jerk_scale: float) -> tuple[Array, Array, Array]:
+    """Where the smoothed profile passes a tight spot far too fast, lower its speed there
+    and around it, instead of leaving it to the uniform stretch of the whole start.
+
+    The moving average of :func:`_smooth_phase` is as wide as the phase's largest
+    acceleration needs (0.26 s on a random path with 0.14 mm blends and J = 281 rad/s³),
+    so it carries the speed of the lines into a blend that TOPP-RA passes 100x slower:
+    the start then breaks the jerk limit there ~10⁸-fold, and the uniform stretch
+    ρ = ∛(10⁸) ≈ 460 makes all of it that slow.  Here each sample's own stretch
+    ρ_k = max(r_v, √r_a, ∛r_j) (its limit ratios, from the exact jets) sets a speed
+    v_k/ρ_k at that spot, and the speed elsewhere is capped by the envelope
+    √((v_k/ρ_k)² + (c·d^(2/3))²) at distance d from it, c = 1.65·0.8·J_s^(1/3): a jerk-
+    limited acceleration away from the spot (v = v_k + J t²/2 gives c = 1.65·J^(1/3)).
+    Nothing changes unless some ρ_k exceeds ``RHO_TIGHT``.  Returns (t, ṡ, s̈)."""
+    # the samples and 5 points inside every piece of the path: a 1 mm blend passed at
+    # 5 m/s lies between two samples 2 ms apart (the profile interpolated there)
+    bp = np.asarray(path.breakpoints, dtype=float)
+    bp = bp[(bp >= s[0]) & (bp <= s[-1])]
+    inner = [np.linspace(b0, b1, 7)[1:-1] for b0, b1 in zip(bp[:-1], bp[1:])]
+    se = np.concatenate([s] + inner)
+    ve = np.interp(se, s, v)
+    ae = np.interp(se, s, a)
+    je = np.interp(se, s, np.gradient(a, t))
+    Q = np.asarray(path.derivatives(np.clip(se, 0.0, path.length)))[1:]
+    sv, sa, sj = ve[:, None], ae[:, None], je[:, None]
+    lim = np.asarray(limits, dtype=float)
+    rv = (np.abs(Q[0] * sv) / lim[0]).max(axis=1)
+    ra = (np.abs(Q[1] * sv**2 + Q[0] * sa) / lim[1]).max(axis=1)
+    rj = (np.abs(Q[2] * sv**3 + 3.0 * Q[1] * sv * sa + Q[0] * sj) / lim[2]).max(axis=1)
+    rho = np.maximum.reduce([rv, np.sqrt(ra), np.cbrt(rj), np.ones_like(rv)])
+    if rho.max() <= RHO_TIGHT:
+        return t, v, a
+    k = np.flatnonzero(rho > 1.0)
+    c = 1.65 * JERK_SPEED_FACTOR * np.cbrt(jerk_scale)
+    target = ve[k] / rho[k]
+    env = np.sqrt(target[None, :]**2
+                  + (c * np.abs(s[:, None] - se[None, k]) ** (2.0 / 3.0))**2).min(axis=1)
+    vn = np.minimum(v, env)
+    ds = np.diff(s)
+    same = (vn[:-1] == v[:-1]) & (vn[1:] == v[1:])
+    vm = vn[:-1] + vn[1:]
+    dt = np.where(same, np.diff(t), 2.0 * ds / np.where(vm > 0, vm, 1.0))
+    tn = np.concatenate([[0.0], np.cumsum(dt)])
+    return tn, vn, np.gradient(vn, tn)
 
 
 def toppra_profile(path: JointPath, robot: Any, stops: Array, grid: int) -> Profile:
@@ -237,6 +292,7 @@ def toppra_profile(path: JointPath, robot: Any, stops: Array, grid: int) -> Prof
         sub = SubPath(path, s0, s1)
         sg, sd, js = _phase_speed(sub, robot.limits, limits, n)
         tf, sf, v, a = _smooth_phase(sg + s0, sd, s0, js)
+        tf, v, a = _slow_at_tight_spots(path, limits, tf, sf, v, a, js)
         start = 0 if i == 0 else 1
         ts.append(tf[start:] + t_off)
         ss.append(sf[start:])
