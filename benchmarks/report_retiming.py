@@ -147,6 +147,9 @@ def robustness(tr: dict[str, Any] | None) -> list[str]:
     # the jerk-limited planners stop at every tangent point)
     runs = [(f"{p} g2", p, _load(f"random_{p}.json")) for p in ("seed", "irb360")]
     runs += [(f"{p} arc", p, _load(f"random_arc_{p}.json")) for p in ("seed", "irb360")]
+    # the preset's geometry with random limits and 0.1-2 mm g2 blends (--random-limits)
+    runs += [(f"{p} random limits", p, _load(f"random_limits_{p}.json"))
+             for p in ("seed", "irb360")]
     runs = [r for r in runs if r[2] is not None]
     out = ["| planner | " + " | ".join(label for label, _, _ in runs)
            + " | verified violations | non-finite samples |",
@@ -163,12 +166,20 @@ def robustness(tr: dict[str, Any] | None) -> list[str]:
             viol += s["verified_violations"]
             nonfin += s["non_finite"]
         out.append(f"| {label} | {' | '.join(cells)} | {viol} | {nonfin} |")
+    failures = []
     for run_label, _, d in runs:
         if "summary" in d:
+            rows = {(r["seed"], r["planner"]): r for r in d.get("rows", [])}
             for key, s in d["summary"].items():
                 for f in s["failures"]:
-                    out.append(f"\n- {run_label}, {key.split('/')[1]}: seed {f[0]} "
-                               f"({f[1]} points): {f[2]}")
+                    r = rows.get((f[0], key.split("/")[1]), {})
+                    limits = (f", V/A/J = {r['limits'][0]:.3g}/{r['limits'][1]:.3g}/"
+                              f"{r['limits'][2]:.3g}, {r['tolerance'] * 1e3:.2f} mm blends"
+                              if "limits" in r else "")
+                    failures.append(f"- {run_label}, {key.split('/')[1]}: task {f[0]} "
+                                    f"({f[1]} points{limits}): {f[2]}")
+    if failures:
+        out += ["", "Failures:", ""] + failures
     if tr is not None:
         r = tr["random"]
         out.append("")
