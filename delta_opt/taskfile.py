@@ -136,8 +136,8 @@ def load(path: str | Path) -> TaskFile:
 
 #: the keys a task file may have, at each place: a misspelt key (``grid`` for
 #: ``options: {grid: …}``, ``limts``, ``tolerence``) is an error, never ignored
-_KEYS = {"the top level": ("robot", "limits", "method", "task", "servo_period", "units", "output",
-                     "options"),
+_KEYS = {"the top level": ("robot", "limits", "method", "task", "servo_period", "units",
+                           "output", "options"),
          "`robot` (a preset)": ("preset", "limits"),
          "`robot` (a geometry)": ("base_radius", "platform_radius", "upper_arm", "forearm",
                                   "joint_range_deg", "gear_ratio", "motor_offset_deg",
