@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InfeasibleError
-from ..paths.base import JointPath, PiecewiseTimeLaw, path_jumps
+from ..paths.base import JointPath, PathTrajectory, PiecewiseTimeLaw, path_jumps
 
 Array = NDArray[np.float64]
 
@@ -255,12 +255,10 @@ def _slow_at_tight_spots(path: JointPath, limits: Array, t: Array, s: Array, v: 
     ve = np.interp(se, s, v)
     ae = np.interp(se, s, a)
     je = np.interp(se, s, np.gradient(a, t))
-    Q = np.asarray(path.derivatives(np.clip(se, 0.0, path.length)))[1:]
-    sv, sa, sj = ve[:, None], ae[:, None], je[:, None]
-    lim = np.asarray(limits, dtype=float)
-    rv = (np.abs(Q[0] * sv) / lim[0]).max(axis=1)
-    ra = (np.abs(Q[1] * sv**2 + Q[0] * sa) / lim[1]).max(axis=1)
-    rj = (np.abs(Q[2] * sv**3 + 3.0 * Q[1] * sv * sa + Q[0] * sj) / lim[2]).max(axis=1)
+    Q = np.asarray(path.derivatives(np.clip(se, 0.0, path.length)))
+    law = (ve[:, None], ae[:, None], je[:, None])
+    rv, ra, rj = ((np.abs(PathTrajectory._compose(Q, law, k)) / np.asarray(limits[k - 1])
+                   ).max(axis=1) for k in (1, 2, 3))        # q̇, q̈, q⃛ by the chain rule
     rho = np.maximum.reduce([rv, np.sqrt(ra), np.cbrt(rj), np.ones_like(rv)])
     if rho.max() <= RHO_TIGHT:
         return t, v, a
