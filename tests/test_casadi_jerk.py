@@ -805,3 +805,33 @@ def test_the_tight_spot_slow_down_leaves_an_ordinary_start_as_it_is(g2, robot):
     finally:
         cw._slow_at_tight_spots = orig
     assert calls == [True]
+
+
+def test_an_ipopt_failure_in_a_later_certify_round_moves_the_doubling_on(small, robot,
+                                                                         monkeypatch):
+    """In the doubling, IPOPT failing in a certify round after one it solved on the same
+    grid (both attempts) no longer ends the plan: that round's start, the last optimum
+    of the grid, starts the next grid, as for a stalled certify loop (measured on two
+    random-limit tasks, failed in rounds 8 and 9 of grids 48 and 112, which then
+    converged on 384 and 1792 intervals).  Forced here on the first re-solve."""
+    from delta_opt.planners import casadi_jerk as cj
+    run, failing, sizes = cj._run, [], []
+
+    def fail_first_resolve(solver, args):
+        sol, status, it, dt = run(solver, args)
+        sizes.append(len(args["x0"]))
+        if "lam_x0" in args and not failing:
+            failing.append(len(args["x0"]))          # the warm re-solve of round 2 ...
+            return sol, "Maximum_Iterations_Exceeded", it, dt
+        if len(failing) == 1:
+            failing.append(len(args["x0"]))          # ... and its cold retry
+            return sol, "Maximum_Iterations_Exceeded", it, dt
+        return sol, status, it, dt
+
+    monkeypatch.setattr(cj, "_run", fail_first_resolve)
+    traj = plan_casadi_jerk(small, robot)
+    assert failing[0] == failing[1] == sizes[0]      # both on the first grid
+    first = (sizes[0] - 2) // 6                      # nx = (5 + m) N + 2, m = 1
+    conv = traj.info["convergence"]
+    assert conv["uncertified"] == [first] and first not in conv["grids"]
+    assert conv["converged"] and traj.verify(robot).ok

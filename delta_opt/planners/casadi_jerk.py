@@ -327,14 +327,16 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                                opts, regularisation, max_certify, duals=duals, errors=errors,
                                curvature=curvature, rows=rows)
         except SolverError as exc:
-            best = exc.best
-            if (grid is not None or exc.status != "not_certified" or n == grids[-1]
-                    or not isinstance(best, PathTrajectory)):
+            best = (exc.best if exc.status == "not_certified"
+                    else getattr(exc, "round_optimum", None))
+            if grid is not None or n == grids[-1] or not isinstance(best, PathTrajectory):
                 raise
             # the certify loop stalled on this grid (measured: irb360 random task 23 at
-            # 224 intervals, a bulge left at 1.0042 of the jerk limit after 12 rounds):
-            # the next grid has twice the check points; this one's optimum only starts it
-            # and does not count for the convergence test
+            # 224 intervals, a bulge left at 1.0042 of the jerk limit after 12 rounds),
+            # or IPOPT failed in one of its later rounds, after a round it had solved
+            # (measured: two random-limit tasks with 0.14 and 0.63 mm blends, rounds 8
+            # and 9 on grids 48 and 112): the next grid has twice the check points; this
+            # one's last optimum only starts it and does not count for the convergence test
             uncertified.append(n)
             prev, errors = None, None
             prof = Profile.from_law(best.law)
@@ -759,9 +761,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                            "fallback_after": status})
             x = np.asarray(sol["x"]).ravel()
             if status2 not in _OK or not np.all(np.isfinite(x)):
-                raise SolverError(f"IPOPT failed on grid {N} (certify round {rnd}; "
+                exc = SolverError(f"IPOPT failed on grid {N} (certify round {rnd}; "
                                   f"first attempt: {status})", status=status2,
                                   best=_try_traj(path, nodes, x, sc, lay))
+                exc.round_optimum = traj     # the last round solved on this grid, or None
+                raise exc
             status = status2
         lam_g = np.zeros(keep.size)
         lam_g[sel] = np.asarray(sol["lam_g"]).ravel()
