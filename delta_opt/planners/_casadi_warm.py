@@ -8,7 +8,7 @@ and :meth:`Profile.time_of` (where to put the nodes).
 
 from __future__ import annotations
 
-import math
+import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -209,7 +209,6 @@ def _phase_speed(sub: JointPath, lim: Any, limits: Array, n: int
     limit does.  Each pass therefore aims at half the bound; 2-5 passes were needed
     (measured on 10 µm - 0.1 m moves with the jerk limit 10²-10⁵ times lower)."""
     from ..robot import Limits
-    js = math.nan
     for _ in range(6):
         sg, sd = _toppra_speed(sub, lim, n)
         js = _jerk_scale(sub, limits, sg)
@@ -250,7 +249,7 @@ def _slow_at_tight_spots(path: JointPath, limits: Array, t: Array, s: Array, v: 
     # 5 m/s lies between two samples 2 ms apart (the profile interpolated there)
     bp = np.asarray(path.breakpoints, dtype=float)
     bp = bp[(bp >= s[0]) & (bp <= s[-1])]
-    inner = [np.linspace(b0, b1, 7)[1:-1] for b0, b1 in zip(bp[:-1], bp[1:])]
+    inner = [np.linspace(b0, b1, 7)[1:-1] for b0, b1 in itertools.pairwise(bp)]
     se = np.concatenate([s] + inner)
     ve = np.interp(se, s, v)
     ae = np.interp(se, s, a)

@@ -96,10 +96,11 @@ and the NLP is solved again, from that optimum slowed down to fit them (or, wher
 takes a stretch above ``_READD_RHO``, from the same start) (:func:`_widen`; if IPOPT
 fails on a reduced NLP, every row goes back).  The closeness to a limit is taken over
 the rows and over the certification sub-grid of the other grid's optimum, which sees
-what it does between its check points, at the check points of the finer grid.  Every interval keeps the jerk rows of the joint that
-moves most with s, which bound its path jerk and snap.  A reduced optimum that breaks no left-out row is feasible
-for the whole NLP and, its feasible set being smaller, a local optimum of it too; the
-certification that follows is unchanged.  The first grid from TOPP-RA keeps every
+what it does between its check points, at the check points of the finer grid.  Every
+interval keeps the jerk rows of the joint that moves most with s, which bound its path
+jerk and snap.  A reduced optimum that breaks no left-out row is feasible for the whole
+NLP and, its feasible set being smaller, a local optimum of it too; the certification
+that follows is unchanged.  The first grid from TOPP-RA keeps every
 row (masks from the TOPP-RA start cost 4-40x the presolve iterations, measured).
 
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
@@ -130,8 +131,8 @@ from numpy.typing import NDArray
 from ..errors import DeltaOptError, SolverError, ValidationError
 from ..paths.base import JointPath, PathTrajectory, PiecewiseTimeLaw
 from . import _casadi_nlp as nlp
-from ._common import checked_options
 from ._casadi_warm import Profile, detect_stops, toppra_profile
+from ._common import checked_options
 
 Array = NDArray[np.float64]
 
