@@ -44,6 +44,7 @@ import numpy as np
 from delta_opt import DeltaRobot
 from delta_opt.errors import DeltaOptError
 from delta_opt.paths import adept_path, waypoint_path
+from delta_opt.planners import _compiled
 from delta_opt.planners.casadi_jerk import plan_casadi_jerk
 from delta_opt.planners.toppra_backend import plan_toppra
 from delta_opt.profiles.along_path import along_path
@@ -230,7 +231,8 @@ def main() -> None:
     doc = {
         "benchmark": "casadi_jerk", "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                    "load_average_start": load0, "load_average_end": os.getloadavg()},
+                    "load_average_start": load0, "load_average_end": os.getloadavg(),
+                    "casadi_functions": _compiled.status()},
         "repeats": args.repeats, "quick": args.quick,
         "tasks": tasks, "grid_scaling": grid_scaling, "waypoint_scaling": wp_scaling,
         "summary": {

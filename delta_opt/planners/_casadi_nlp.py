@@ -65,6 +65,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._compiled import compiled
+
 Array = NDArray[np.float64]
 
 #: one-sided offset (relative to Δs) of the end anchors
@@ -355,7 +357,8 @@ def _assembly(N: int, m: int, jac_sp: Any, hess_sp: Any) -> tuple[Any, Array, An
 @functools.lru_cache(maxsize=4)
 def _interval_derivatives(m: int) -> tuple[Any, Any, Any, Any, Any]:
     """One interval's g, the nonzeros of its Jacobian and of the upper triangle of its
-    Lagrangian Hessian (SX functions), and the two sparsities."""
+    Lagrangian Hessian (derived in SX, evaluated compiled to C where a compiler works:
+    see :mod:`._compiled`), and the two sparsities."""
     import casadi as ca
     lay = Layout(N=1, m=m)
     Fk = _interval_function(m)
@@ -368,7 +371,7 @@ def _interval_derivatives(m: int) -> tuple[Any, Any, Any, Any, Any]:
     Hk = ca.triu(ca.hessian(ca.dot(lk, gk), wk)[0])
     Jf = ca.Function("interval_jac", [wk, pk, pg], [ca.vertcat(*Jk.nonzeros())])
     Hf = ca.Function("interval_hess", [wk, pk, pg, lk], [ca.vertcat(*Hk.nonzeros())])
-    return Fk, Jf, Hf, Jk.sparsity(), Hk.sparsity()
+    return compiled(Fk, reverse=True), compiled(Jf), compiled(Hf), Jk.sparsity(), Hk.sparsity()
 
 
 @functools.lru_cache(maxsize=8)

@@ -1,0 +1,105 @@
+"""Private: CasADi SX functions compiled to C, cached on disk, with the virtual machine as
+the fallback.
+
+The casadi-jerk NLP evaluates three small per-interval functions (its rows, their
+Jacobian and the upper triangle of their Lagrangian Hessian) mapped over every interval,
+at every IPOPT iteration.  CasADi's SX virtual machine runs them at a few nanoseconds per
+instruction; compiled C runs them 6-10x faster (measured at N = 320: the mapped Jacobian
+1.33 → 0.21 ms, the Hessian 1.97 → 0.20 ms per call).  The C code is CasADi's own code
+generation of the same expression graph, compiled without ``-ffast-math`` or
+``-march``: the operations and their order are those of the virtual machine, so the
+values are the same to the last bit (checked in the tests).
+
+A library is built once per function and kept in a cache directory (``DELTA_OPT_CACHE``,
+else ``$XDG_CACHE_HOME/delta_opt`` or ``~/.cache/delta_opt``), named by a hash of the C
+source, the compiler command and the CasADi version, so a changed function, compiler
+or CasADi never loads a stale library; it is written under a temporary name and renamed,
+so that processes building the same library at once do not see a half-written file.
+Without a working C compiler (``CC``, else ``cc``), or with ``DELTA_OPT_JIT=0``, the
+functions run in the virtual machine, with one logged warning; :func:`status` says which.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+_LOG = logging.getLogger("delta_opt")
+#: compiler flags: no -ffast-math or -march, so that the results are bit for bit those of
+#: CasADi's virtual machine (and a cached library runs on any x86-64 / arm64 of its kind)
+FLAGS = ("-O2", "-fPIC", "-shared")
+_STATE: dict[str, Any] = {"compiled": 0, "fallback": None}
+
+
+def status() -> dict[str, Any]:
+    """Whether the CasADi functions of this process run compiled: ``compiled`` (number of
+    functions loaded from C), ``fallback`` (why they run in the virtual machine, or None)."""
+    return dict(_STATE)
+
+
+def cache_dir() -> Path:
+    """Directory of the compiled libraries (see the module docstring)."""
+    env = os.environ.get("DELTA_OPT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "delta_opt"
+
+
+def compiled(f: Any, reverse: bool = False) -> Any:
+    """``f`` (a CasADi Function) compiled to C and loaded as an external function, or ``f``
+    itself where that is switched off or fails (the reason is logged once).
+
+    An external function has no derivatives of its own; with ``reverse`` the library also
+    holds f's first reverse derivative (CasADi's ``adj1_<name>``, which the external
+    function then offers), for graphs that CasADi differentiates once in reverse mode
+    (nlpsol's gradient of the Lagrangian)."""
+    if os.environ.get("DELTA_OPT_JIT", "1").strip().lower() in ("0", "no", "false", "off"):
+        _fall_back("switched off by DELTA_OPT_JIT")
+        return f
+    try:
+        import casadi as ca
+        compiler = os.environ.get("CC") or "cc"
+        if shutil.which(compiler) is None:
+            raise OSError(f"no C compiler {compiler!r} on the PATH")
+        gen = ca.CodeGenerator(f.name(), {"with_header": False})
+        gen.add(f)
+        if reverse:
+            gen.add(f.reverse(1))
+        src = gen.dump()
+        key = hashlib.sha256("\n".join([src, compiler, *FLAGS, ca.__version__]).encode())
+        lib = cache_dir() / f"{f.name()}_{key.hexdigest()[:20]}.so"
+        if not lib.exists():
+            _build(src, compiler, lib)
+        out = ca.external(f.name(), str(lib))
+    except Exception as exc:  # any failure: the virtual machine computes the same values
+        _fall_back(f"{type(exc).__name__}: {exc}")
+        return f
+    _STATE["compiled"] += 1
+    return out
+
+
+def _build(src: str, compiler: str, lib: Path) -> None:
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        c_file = Path(tmp) / "f.c"
+        c_file.write_text(src)
+        so = Path(tmp) / lib.name
+        run = subprocess.run([compiler, *FLAGS, "-o", str(so), str(c_file)],
+                             capture_output=True, text=True, timeout=300)
+        if run.returncode != 0:
+            raise OSError(f"{compiler} failed: {run.stderr.strip()[:500]}")
+        os.replace(so, lib)
+
+
+def _fall_back(reason: str) -> None:
+    if _STATE["fallback"] is None:
+        _LOG.warning("CasADi functions run in the virtual machine, not compiled (%s); "
+                     "casadi-jerk plans take about 1.4x longer", reason)
+    _STATE["fallback"] = reason

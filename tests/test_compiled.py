@@ -1,0 +1,97 @@
+"""CasADi functions compiled to C (``delta_opt.planners._compiled``): the same values as
+CasADi's virtual machine bit for bit, a disk cache that is reused, and the virtual
+machine as the fallback without a compiler."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from delta_opt.planners import _casadi_nlp as nlp
+from delta_opt.planners import _compiled
+
+
+@pytest.fixture
+def fresh(monkeypatch, tmp_path):
+    """A private cache directory and a fresh process state."""
+    monkeypatch.setenv("DELTA_OPT_CACHE", str(tmp_path))
+    monkeypatch.delenv("DELTA_OPT_JIT", raising=False)
+    monkeypatch.setattr(_compiled, "_STATE", {"compiled": 0, "fallback": None})
+    return tmp_path
+
+
+def _interval_functions(m=1):
+    """The three per-interval functions of the casadi-jerk NLP, as SX functions."""
+    import casadi as ca
+    lay = nlp.Layout(N=1, m=m)
+    F = nlp._interval_function(m)
+    w, p, pg, lam = (ca.SX.sym(n, k) for n, k in (("w", 7 + m), ("p", lay.npk), ("pg", 13),
+                                                   ("lam", lay.ng)))
+    g = F(w, p, pg)
+    J = ca.Function("test_jac", [w, p, pg], [ca.vertcat(*ca.jacobian(g, w).nonzeros())])
+    H = ca.Function("test_hess", [w, p, pg, lam],
+                    [ca.vertcat(*ca.triu(ca.hessian(ca.dot(lam, g), w)[0]).nonzeros())])
+    return F, J, H
+
+
+def _random_args(f, rng):
+    return [rng.uniform(-2.0, 2.0, f.nnz_in(i)) for i in range(f.n_in())]
+
+
+def test_compiled_values_are_those_of_the_virtual_machine(fresh):
+    rng = np.random.default_rng(3)
+    for f in _interval_functions():
+        c = _compiled.compiled(f, reverse=(f.name() == "interval"))
+        assert c is not f and c.class_name() == "External"
+        for _ in range(5):
+            args = _random_args(f, rng)
+            np.testing.assert_array_equal(np.asarray(c(*args)), np.asarray(f(*args)))
+    F = _interval_functions()[0]
+    R, Rc = F.reverse(1), _compiled.compiled(F, reverse=True).reverse(1)
+    args = _random_args(R, rng)
+    for a, b in zip(R(*args), Rc(*args)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert _compiled.status() == {"compiled": 4, "fallback": None}
+
+
+def test_libraries_are_cached_on_disk(fresh):
+    F = _interval_functions()[0]
+    _compiled.compiled(F)
+    libs = list(fresh.glob("*.so"))
+    assert len(libs) == 1
+    stamp = libs[0].stat().st_mtime_ns
+    _compiled.compiled(F)                       # loaded, not built again
+    assert list(fresh.glob("*.so")) == libs and libs[0].stat().st_mtime_ns == stamp
+    _compiled.compiled(F, reverse=True)         # other code: another library
+    assert len(list(fresh.glob("*.so"))) == 2
+
+
+def test_switched_off_runs_the_virtual_machine(fresh, monkeypatch):
+    monkeypatch.setenv("DELTA_OPT_JIT", "0")
+    F = _interval_functions()[0]
+    assert _compiled.compiled(F) is F
+    assert "DELTA_OPT_JIT" in _compiled.status()["fallback"]
+    assert not list(fresh.glob("*.so"))
+
+
+def test_without_a_compiler_the_virtual_machine_with_a_warning(fresh, monkeypatch, caplog):
+    monkeypatch.setenv("CC", "no-such-compiler-delta-opt")
+    F = _interval_functions()[0]
+    with caplog.at_level(logging.WARNING, logger="delta_opt"):
+        assert _compiled.compiled(F) is F
+        assert _compiled.compiled(F) is F
+    assert "no-such-compiler-delta-opt" in _compiled.status()["fallback"]
+    assert sum("virtual machine" in r.message for r in caplog.records) == 1
+
+
+def test_a_failing_compiler_falls_back(fresh, monkeypatch, tmp_path_factory):
+    bad = tmp_path_factory.mktemp("bin") / "badcc"
+    bad.write_text("#!/bin/sh\necho broken >&2\nexit 1\n")
+    bad.chmod(0o755)
+    monkeypatch.setenv("CC", str(bad))
+    F = _interval_functions()[0]
+    assert _compiled.compiled(F) is F
+    assert "broken" in _compiled.status()["fallback"]
+    assert not list(fresh.glob("*.so"))
