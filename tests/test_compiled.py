@@ -95,3 +95,16 @@ def test_a_failing_compiler_falls_back(fresh, monkeypatch, tmp_path_factory):
     assert _compiled.compiled(F) is F
     assert "broken" in _compiled.status()["fallback"]
     assert not list(fresh.glob("*.so"))
+
+
+def test_an_unusable_cache_directory_falls_back_to_the_temporary_one(fresh, monkeypatch,
+                                                                    tmp_path_factory):
+    blocker = tmp_path_factory.mktemp("c") / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("DELTA_OPT_CACHE", str(blocker / "cache"))    # under a file
+    tmp = tmp_path_factory.mktemp("tmp")
+    monkeypatch.setattr(_compiled.tempfile, "gettempdir", lambda: str(tmp))
+    F = _interval_functions()[0]
+    c = _compiled.compiled(F)
+    assert c is not F and _compiled.status()["fallback"] is None
+    assert len(list(tmp.glob("delta_opt-*/*.so"))) == 1

@@ -6,8 +6,8 @@ Jacobian and the upper triangle of their Lagrangian Hessian) mapped over every i
 at every IPOPT iteration.  CasADi's SX virtual machine runs them at a few nanoseconds per
 instruction; compiled C runs them 6-10x faster (measured at N = 320: the mapped Jacobian
 1.33 → 0.21 ms, the Hessian 1.97 → 0.20 ms per call).  The C code is CasADi's own code
-generation of the same expression graph, compiled without ``-ffast-math`` or
-``-march``: the operations and their order are those of the virtual machine, so the
+generation of the same expression graph, compiled without ``-ffast-math``, ``-march``
+or contracted multiply-adds: the operations and their order are those of the virtual machine, so the
 values are the same to the last bit (checked in the tests).
 
 A library is built once per function and kept in a cache directory (``DELTA_OPT_CACHE``,
@@ -15,8 +15,10 @@ else ``$XDG_CACHE_HOME/delta_opt`` or ``~/.cache/delta_opt``), named by a hash o
 source, the compiler command and the CasADi version, so a changed function, compiler
 or CasADi never loads a stale library; it is written under a temporary name and renamed,
 so that processes building the same library at once do not see a half-written file.
-Without a working C compiler (``CC``, else ``cc``), or with ``DELTA_OPT_JIT=0``, the
-functions run in the virtual machine, with one logged warning; :func:`status` says which.
+Where the cache directory cannot be written, a per-user directory under the system's
+temporary one serves instead.  Without a working C compiler (``CC``, else ``cc``) the
+functions run in the virtual machine, with one logged warning (with ``DELTA_OPT_JIT=0``
+too, logged as info); :func:`status` says which.
 """
 
 from __future__ import annotations
@@ -31,10 +33,15 @@ from pathlib import Path
 from typing import Any
 
 _LOG = logging.getLogger("delta_opt")
-#: compiler flags: no -ffast-math or -march, so that the results are bit for bit those of
-#: CasADi's virtual machine (and a cached library runs on any x86-64 / arm64 of its kind)
-FLAGS = ("-O2", "-fPIC", "-shared")
+#: compiler flags: no -ffast-math, -march or fused multiply-adds (GCC contracts a*b + c
+#: by default where the CPU has them, e.g. on arm64), so that the results are bit for bit
+#: those of CasADi's virtual machine, and a cached library runs on any CPU of its kind
+FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 _STATE: dict[str, Any] = {"compiled": 0, "fallback": None}
+
+
+class CompileError(RuntimeError):
+    """The C compiler failed on generated code."""
 
 
 def status() -> dict[str, Any]:
@@ -61,7 +68,7 @@ def compiled(f: Any, reverse: bool = False) -> Any:
     function then offers), for graphs that CasADi differentiates once in reverse mode
     (nlpsol's gradient of the Lagrangian)."""
     if os.environ.get("DELTA_OPT_JIT", "1").strip().lower() in ("0", "no", "false", "off"):
-        _fall_back("switched off by DELTA_OPT_JIT")
+        _fall_back("switched off by DELTA_OPT_JIT", logging.INFO)
         return f
     try:
         import casadi as ca
@@ -74,15 +81,30 @@ def compiled(f: Any, reverse: bool = False) -> Any:
             gen.add(f.reverse(1))
         src = gen.dump()
         key = hashlib.sha256("\n".join([src, compiler, *FLAGS, ca.__version__]).encode())
-        lib = cache_dir() / f"{f.name()}_{key.hexdigest()[:20]}.so"
-        if not lib.exists():
-            _build(src, compiler, lib)
+        name = f"{f.name()}_{key.hexdigest()[:20]}.so"
+        lib = _find_or_build(src, compiler, name)
         out = ca.external(f.name(), str(lib))
-    except Exception as exc:  # any failure: the virtual machine computes the same values
+    except Exception as exc:  # noqa: BLE001 - any failure: the virtual machine does the same
         _fall_back(f"{type(exc).__name__}: {exc}")
         return f
     _STATE["compiled"] += 1
     return out
+
+
+def _find_or_build(src: str, compiler: str, name: str) -> Path:
+    """The library ``name`` from the cache directory, built there if missing; where that
+    directory cannot be written, in a per-user directory of the system's temporary one."""
+    lib = cache_dir() / name
+    if lib.exists():
+        return lib
+    try:
+        _build(src, compiler, lib)
+    except OSError:       # the directory (a compiler failure is a CompileError)
+        user = getattr(os, "getuid", lambda: "user")()
+        lib = Path(tempfile.gettempdir()) / f"delta_opt-{user}" / name
+        if not lib.exists():
+            _build(src, compiler, lib)
+    return lib
 
 
 def _build(src: str, compiler: str, lib: Path) -> None:
@@ -92,14 +114,14 @@ def _build(src: str, compiler: str, lib: Path) -> None:
         c_file.write_text(src)
         so = Path(tmp) / lib.name
         run = subprocess.run([compiler, *FLAGS, "-o", str(so), str(c_file)],
-                             capture_output=True, text=True, timeout=300)
+                             check=False, capture_output=True, text=True, timeout=300)
         if run.returncode != 0:
-            raise OSError(f"{compiler} failed: {run.stderr.strip()[:500]}")
+            raise CompileError(f"{compiler} failed: {run.stderr.strip()[:500]}")
         os.replace(so, lib)
 
 
-def _fall_back(reason: str) -> None:
+def _fall_back(reason: str, level: int = logging.WARNING) -> None:
     if _STATE["fallback"] is None:
-        _LOG.warning("CasADi functions run in the virtual machine, not compiled (%s); "
-                     "casadi-jerk plans take about 1.4x longer", reason)
+        _LOG.log(level, "CasADi functions run in the virtual machine, not compiled (%s); "
+                 "casadi-jerk plans take about 1.4x longer", reason)
     _STATE["fallback"] = reason
