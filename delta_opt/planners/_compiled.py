@@ -80,7 +80,8 @@ def compiled(f: Any, reverse: bool = False) -> Any:
         if reverse:
             gen.add(f.reverse(1))
         src = gen.dump()
-        key = hashlib.sha256("\n".join([src, compiler, *FLAGS, ca.__version__]).encode())
+        version = str(getattr(ca, "__version__", ""))
+        key = hashlib.sha256("\n".join([src, compiler, *FLAGS, version]).encode())
         name = f"{f.name()}_{key.hexdigest()[:20]}.so"
         lib = _find_or_build(src, compiler, name)
         out = ca.external(f.name(), str(lib))
