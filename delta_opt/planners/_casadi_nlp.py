@@ -48,7 +48,9 @@ interval's 7 + m variables; all three are mapped over the N intervals
 (``Function.map``), and constant sparse matrices place the blocks in the global
 Jacobian and Hessian, which IPOPT gets as the ``jac_g`` and ``hess_lag`` functions
 (:func:`_build`).  So deriving the NLP costs the same for every N, and only the
-evaluation grows, linearly.  Path, robot, anchors, scales, limits and the per-interval
+evaluation grows, linearly.  The three per-interval functions run compiled to C where a
+C compiler works (:mod:`._compiled`: the same values to the last bit, 6-10x faster than
+CasADi's virtual machine, which made a warm plan 0.69-0.73x as long).  Path, robot, anchors, scales, limits and the per-interval
 limit factors enter as parameters and bounds, so one solver serves every path with the
 same grid size (cached here).  An NLP can also be built with only some of the rows
 (``keep``, see ``casadi_jerk``'s "Rows left out"): its g and Jacobian are the kept rows
