@@ -5,8 +5,6 @@ machine as the fallback without a compiler."""
 from __future__ import annotations
 
 import logging
-import os
-import shutil
 
 import numpy as np
 import pytest
@@ -112,14 +110,12 @@ def test_an_unusable_cache_directory_falls_back_to_the_temporary_one(fresh, monk
     assert len(list(tmp.glob("delta_opt-*/*.so"))) == 1
 
 
-@pytest.mark.skipif(shutil.which(os.environ.get("CC") or "cc") is None,
-                    reason="no C compiler: the NLP runs in the virtual machine")
+@pytest.mark.skipif(_compiled.compiler() is None or not _compiled.enabled(),
+                    reason="no C compiler, or DELTA_OPT_JIT=0: the NLP runs in the VM")
 def test_the_casadi_jerk_nlp_runs_compiled():
     """The per-interval functions IPOPT evaluates are the compiled ones (where a compiler
     is there), and the assembled NLP's values are those of its SX derivation (the test
     in test_casadi_jerk checks them to 1e-12 against CasADi's whole-NLP derivatives)."""
-    if os.environ.get("DELTA_OPT_JIT", "1") == "0":
-        pytest.skip("switched off by DELTA_OPT_JIT")
     F, J, H, _, _ = nlp._interval_derivatives(1)
     assert [f.class_name() for f in (F, J, H)] == ["External"] * 3
     ref = _interval_functions()

@@ -50,12 +50,13 @@ Jacobian and Hessian, which IPOPT gets as the ``jac_g`` and ``hess_lag`` functio
 (:func:`_build`).  So deriving the NLP costs the same for every N, and only the
 evaluation grows, linearly.  The three per-interval functions run compiled to C where a
 C compiler works (:mod:`._compiled`: the same values to the last bit, 6-10x faster than
-CasADi's virtual machine, which made a warm plan 0.69-0.73x as long).  Path, robot, anchors, scales, limits and the per-interval
-limit factors enter as parameters and bounds, so one solver serves every path with the
-same grid size (cached here).  An NLP can also be built with only some of the rows
-(``keep``, see ``casadi_jerk``'s "Rows left out"): its g and Jacobian are the kept rows
-of the whole graph (:func:`_graph`, shared by every mask of a grid size), its Hessian
-that of the whole NLP with the left-out rows' multipliers 0.
+CasADi's virtual machine, which made a warm plan 0.69-0.73x as long).  Path, robot,
+anchors, scales, limits and the per-interval limit factors enter as parameters and
+bounds, so one solver serves every path with the same grid size (cached here).  An NLP
+can also be built with only some of the rows (``keep``, see ``casadi_jerk``'s "Rows left
+out"): its g and Jacobian are the kept rows of the whole graph (:func:`_graph`, shared
+by every mask of a grid size), its Hessian that of the whole NLP with the left-out rows'
+multipliers 0.
 """
 
 from __future__ import annotations

@@ -7,8 +7,8 @@ at every IPOPT iteration.  CasADi's SX virtual machine runs them at a few nanose
 instruction; compiled C runs them 6-10x faster (measured at N = 320: the mapped Jacobian
 1.33 → 0.21 ms, the Hessian 1.97 → 0.20 ms per call).  The C code is CasADi's own code
 generation of the same expression graph, compiled without ``-ffast-math``, ``-march``
-or contracted multiply-adds: the operations and their order are those of the virtual machine, so the
-values are the same to the last bit (checked in the tests).
+or contracted multiply-adds: the operations and their order are those of the virtual
+machine, so the values are the same to the last bit (checked in the tests).
 
 A library is built once per function and kept in a cache directory (``DELTA_OPT_CACHE``,
 else ``$XDG_CACHE_HOME/delta_opt`` or ``~/.cache/delta_opt``), named by a hash of the C
@@ -59,6 +59,18 @@ def cache_dir() -> Path:
     return Path(base) / "delta_opt"
 
 
+def enabled() -> bool:
+    """False where ``DELTA_OPT_JIT`` switches compilation off (0, no, false, off)."""
+    return os.environ.get("DELTA_OPT_JIT", "1").strip().lower() not in ("0", "no", "false",
+                                                                        "off")
+
+
+def compiler() -> str | None:
+    """The C compiler's command (``CC``, else ``cc``) if it is on the PATH, else None."""
+    cmd = os.environ.get("CC") or "cc"
+    return cmd if shutil.which(cmd) is not None else None
+
+
 def compiled(f: Any, reverse: bool = False) -> Any:
     """``f`` (a CasADi Function) compiled to C and loaded as an external function, or ``f``
     itself where that is switched off or fails (the reason is logged once).
@@ -67,23 +79,23 @@ def compiled(f: Any, reverse: bool = False) -> Any:
     holds f's first reverse derivative (CasADi's ``adj1_<name>``, which the external
     function then offers), for graphs that CasADi differentiates once in reverse mode
     (nlpsol's gradient of the Lagrangian)."""
-    if os.environ.get("DELTA_OPT_JIT", "1").strip().lower() in ("0", "no", "false", "off"):
+    if not enabled():
         _fall_back("switched off by DELTA_OPT_JIT", logging.INFO)
         return f
     try:
         import casadi as ca
-        compiler = os.environ.get("CC") or "cc"
-        if shutil.which(compiler) is None:
-            raise OSError(f"no C compiler {compiler!r} on the PATH")
+        cc = compiler()
+        if cc is None:
+            raise OSError(f"no C compiler {os.environ.get('CC') or 'cc'!r} on the PATH")
         gen = ca.CodeGenerator(f.name(), {"with_header": False})
         gen.add(f)
         if reverse:
             gen.add(f.reverse(1))
         src = gen.dump()
         version = str(getattr(ca, "__version__", ""))
-        key = hashlib.sha256("\n".join([src, compiler, *FLAGS, version]).encode())
+        key = hashlib.sha256("\n".join([src, cc, *FLAGS, version]).encode())
         name = f"{f.name()}_{key.hexdigest()[:20]}.so"
-        lib = _find_or_build(src, compiler, name)
+        lib = _find_or_build(src, cc, name)
         out = ca.external(f.name(), str(lib))
     except Exception as exc:  # noqa: BLE001 - any failure: the virtual machine does the same
         _fall_back(f"{type(exc).__name__}: {exc}")
