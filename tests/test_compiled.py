@@ -24,16 +24,7 @@ def fresh(monkeypatch, tmp_path):
 
 def _interval_functions(m=1):
     """The three per-interval functions of the casadi-jerk NLP, as SX functions."""
-    import casadi as ca
-    lay = nlp.Layout(N=1, m=m)
-    F = nlp._interval_function(m)
-    w, p, pg, lam = (ca.SX.sym(n, k) for n, k in (("w", 7 + m), ("p", lay.npk), ("pg", 13),
-                                                   ("lam", lay.ng)))
-    g = F(w, p, pg)
-    J = ca.Function("test_jac", [w, p, pg], [ca.vertcat(*ca.jacobian(g, w).nonzeros())])
-    H = ca.Function("test_hess", [w, p, pg, lam],
-                    [ca.vertcat(*ca.triu(ca.hessian(ca.dot(lam, g), w)[0]).nonzeros())])
-    return F, J, H
+    return nlp._interval_sx(m)[:3]
 
 
 def _random_args(f, rng):

@@ -359,9 +359,15 @@ def _assembly(N: int, m: int, jac_sp: Any, hess_sp: Any) -> tuple[Any, Array, An
 
 @functools.lru_cache(maxsize=4)
 def _interval_derivatives(m: int) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`_interval_sx`, its three functions evaluated compiled to C where a compiler
+    works (see :mod:`._compiled`)."""
+    Fk, Jf, Hf, jac_sp, hess_sp = _interval_sx(m)
+    return compiled(Fk, reverse=True), compiled(Jf), compiled(Hf), jac_sp, hess_sp
+
+
+def _interval_sx(m: int) -> tuple[Any, Any, Any, Any, Any]:
     """One interval's g, the nonzeros of its Jacobian and of the upper triangle of its
-    Lagrangian Hessian (derived in SX, evaluated compiled to C where a compiler works:
-    see :mod:`._compiled`), and the two sparsities."""
+    Lagrangian Hessian (SX functions), and the two sparsities."""
     import casadi as ca
     lay = Layout(N=1, m=m)
     Fk = _interval_function(m)
@@ -374,7 +380,7 @@ def _interval_derivatives(m: int) -> tuple[Any, Any, Any, Any, Any]:
     Hk = ca.triu(ca.hessian(ca.dot(lk, gk), wk)[0])
     Jf = ca.Function("interval_jac", [wk, pk, pg], [ca.vertcat(*Jk.nonzeros())])
     Hf = ca.Function("interval_hess", [wk, pk, pg, lk], [ca.vertcat(*Hk.nonzeros())])
-    return compiled(Fk, reverse=True), compiled(Jf), compiled(Hf), Jk.sparsity(), Hk.sparsity()
+    return Fk, Jf, Hf, Jk.sparsity(), Hk.sparsity()
 
 
 @functools.lru_cache(maxsize=8)

@@ -65,9 +65,13 @@ def enabled() -> bool:
                                                                         "off")
 
 
+def _compiler_command() -> str:
+    return os.environ.get("CC") or "cc"
+
+
 def compiler() -> str | None:
     """The C compiler's command (``CC``, else ``cc``) if it is on the PATH, else None."""
-    cmd = os.environ.get("CC") or "cc"
+    cmd = _compiler_command()
     return cmd if shutil.which(cmd) is not None else None
 
 
@@ -86,7 +90,7 @@ def compiled(f: Any, reverse: bool = False) -> Any:
         import casadi as ca
         cc = compiler()
         if cc is None:
-            raise OSError(f"no C compiler {os.environ.get('CC') or 'cc'!r} on the PATH")
+            raise OSError(f"no C compiler {_compiler_command()!r} on the PATH")
         gen = ca.CodeGenerator(f.name(), {"with_header": False})
         gen.add(f)
         if reverse:
