@@ -351,6 +351,89 @@ def test_stretched_scaled_variables_are_the_slowed_law(g2_plan):
     assert _stretched(x, sc, lay, 1.0) is x
 
 
+def test_phase_stretch_slows_each_phase_by_its_own_factor(arc_plan):
+    """``_phase_stretched``: each phase between stops is the law slowed down uniformly by
+    its own factor (the same s in ρ_p times the phase's time, ṡ/ρ_p, s⃛/ρ_p³), the stops
+    stay at rest, and s, ṡ, s̈ stay continuous."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess, _law, _phase_stretched
+    nodes = np.asarray(arc_plan.info["nodes"])
+    N = len(nodes) - 1
+    stop = np.isin(nodes, arc_plan.info["stops"])
+    lay = nlp.Layout(N=N, m=1)
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(arc_plan.law), stop)
+    sc = np.array([h.mean(), v.max(), np.abs(a).max(), np.abs(u).max()])
+    x = lay.join(h / sc[0], u / sc[3], w * sc[0] / sc[3], v / sc[1], a / sc[2],
+                 np.full((1, N), 0.5))
+    phase = np.concatenate([[0], np.cumsum(stop[1:N])])
+    assert phase[-1] == 4                       # five phases between the six stops
+    factors = np.array([1.0, 1.3, 1.05, 1.2, 1.1])
+    fast = _law(nodes, x, sc, lay)
+    slow = _law(nodes, _phase_stretched(x, lay, factors[phase]), sc, lay)
+    k = np.flatnonzero(stop)                    # the stops' node indices
+    tf, ts = fast.breakpoints[k], slow.breakpoints[k]
+    np.testing.assert_allclose(np.diff(ts), factors * np.diff(tf), rtol=1e-12)
+    for p, rho in enumerate(factors):
+        tau = np.linspace(0.0, tf[p + 1] - tf[p], 101)[1:-1]
+        np.testing.assert_allclose(slow(ts[p] + rho * tau), fast(tf[p] + tau), atol=1e-12)
+        np.testing.assert_allclose(slow(ts[p] + rho * tau, 1), fast(tf[p] + tau, 1) / rho,
+                                   atol=1e-9)
+        np.testing.assert_allclose(slow(ts[p] + rho * tau, 3),
+                                   fast(tf[p] + tau, 3) / rho**3, rtol=1e-9, atol=1e-9)
+    assert np.abs(slow(ts, 1)).max() < 1e-12 and np.abs(slow(ts, 2)).max() < 1e-9
+    assert _law_jumps(PathTrajectory(arc_plan.path, slow)) < 1e-6
+
+
+def test_a_certify_round_can_end_with_a_cheap_phase_stretch(arc, arc_plan, robot,
+                                                             monkeypatch):
+    """Where the optimum breaks a limit between check points by little, the planner
+    slows down the phases that break it instead of re-solving: certified, at most
+    ``_FINISH_COST`` longer than that optimum, with fewer IPOPT iterations than the
+    tightened re-solves.  With the finish switched off it re-solves."""
+    import delta_opt.planners.casadi_jerk as cj
+    info = arc_plan.info
+    assert info["finish_stretch"] > 1.0                 # the arc path at 80 finishes so
+    assert 0.0 < info["finish_cost"] <= cj._FINISH_COST
+    assert arc_plan.verify(robot).ok
+    cost = cj._FINISH_COST
+    monkeypatch.setattr(cj, "_FINISH_COST", 0.0)
+    again = cj.plan_casadi_jerk(arc, robot, grid=80)
+    assert "finish_stretch" not in again.info and again.verify(robot).ok
+    assert again.info["certify_rounds"] > info["certify_rounds"]
+    assert again.info["iterations"] > info["iterations"]
+    # the same solves up to the round that finished
+    n = len(info["solves"])
+    assert ([sv["iterations"] for sv in again.info["solves"][:n]]
+            == [sv["iterations"] for sv in info["solves"]])
+    assert abs(arc_plan.duration / again.duration - 1.0) < cost
+
+
+def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
+                                                                     monkeypatch):
+    """Handed ratios that underestimate the violations (as a sub-grid can), the finish
+    returns a trajectory that verifies, or none; never one that breaks a limit."""
+    import delta_opt.planners.casadi_jerk as cj
+    real = cj._finish_by_stretch
+    seen = []
+
+    def record(*args):
+        seen.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(cj, "_finish_by_stretch", record)
+    cj.plan_casadi_jerk(arc, robot, grid=80)
+    assert seen
+    *head, r = seen[-1]
+    for under in (1.0, 1.0 - 2e-4, 1.0 - 1e-3):
+        out = real(*head, np.where(r > 1.0, 1.0 + (r - 1.0) * under, r))
+        if out is not None:
+            assert out.verify(robot).ok
+            assert out.info["finish_cost"] <= cj._FINISH_COST
+    monkeypatch.setattr(cj, "_FINISH_COST", 1e-9)        # too costly: no finish
+    assert real(*head, r) is None
+
+
 def test_warm_start_speed_cap_follows_the_geometric_jerk(g2, robot):
     """The warm start's ṡ cap is c·min_j (J_j/|q‴_j|)^(1/3), the smallest over the
     samples of the intervals next to each grid point, and TOPP-RA's ṡ obeys it."""

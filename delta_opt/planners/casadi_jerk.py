@@ -32,8 +32,15 @@ each interval on 17 sub-points, then the 20 kHz grid of
 :meth:`~delta_opt.trajectory.Trajectory.verify` (both sides of every breakpoint), with
 the exact IK jets.  Where an interval exceeds 1 − 5e-4 of a limit by the ratio r, its
 bound is multiplied by ((1 − 1e-3)/r)^γ (γ doubles when the same interval is hit again)
-and the NLP is re-solved from the previous optimum and multipliers.  The check is never
-loosened: the returned trajectory passes ``traj.verify(robot)``.
+and the NLP is re-solved from the previous optimum and multipliers.  Where slowing down
+the phases that break a limit (each phase between stops by its own uniform time stretch
+ρ, which scales velocity, acceleration and jerk by 1/ρ, 1/ρ², 1/ρ³ exactly) lengthens the
+motion by at most ``_FINISH_COST`` = 0.1 % (a fifth of the default ``rtol``), that
+stretched optimum is the result instead of another re-solve (:func:`_finish_by_stretch`;
+measured on the 8 benchmark paths at their converged grids, both versions alternated in
+one process: 0.89-0.94x the planning time on the arc paths, 0.93x in total, durations
+-0.03 % to +0.03 %; on four random 10-30-point g2 paths 0.81-1.00x, +0.00 % to +0.09 %).
+The check is never loosened: the returned trajectory passes ``traj.verify(robot)``.
 
 *Stops.*  Where q' or q'' jumps across a breakpoint of the path (the ends of a tangent
 arc: the curvature jumps), q̈ = q''ṡ² + q's̈ jumps unless ṡ = s̈ = 0 there; with finite
@@ -176,6 +183,17 @@ _COLD_RHO = 1.25
 #: same to 1e-5 s
 _H_FLOOR = 0.5
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: a certify round ends with the optimum slowed down where it breaks a limit between
+#: check points (each phase between stops by its own uniform time stretch) instead of a
+#: tightened re-solve, when that lengthens the motion by at most this fraction (a fifth
+#: of the default rtol; measured: see the module docstring)
+_FINISH_COST = 1e-3
+#: the ratio the finishing stretch aims at, 1 minus this: the certification sub-grid can
+#: miss a peak of the 20 kHz grid by a little (measured on the seed Adept arc path: jerk
+#: 0.999999 on the sub-grid, 1.0000034 on the 20 kHz grid after a stretch aimed at
+#: 1 − 1e-6).  A larger miss (irb360 ``waypoints`` g2 path, N = 448: 4e-4) is taken from
+#: the dense grid's ratios in a second try
+_FINISH_MARGIN = 1e-4
 
 
 @checked_options
@@ -237,7 +255,10 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         grid near this optimum), ``solves`` (per IPOPT call of the returned grid: status,
         iterations, time [s], the uniform time ``stretch`` ρ its start needed, and
         whether it was ``warm``-started),
-        ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios).
+        ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios),
+        and where the last certify round ended with a time stretch of the phases that
+        broke a limit instead of a re-solve, ``finish_stretch`` (largest ρ) and
+        ``finish_cost`` (the relative lengthening it cost).
 
     Raises
     ------
@@ -828,6 +849,17 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                                   + "; ".join(rep.violations), status="not_verified",
                                   best=traj)
             r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=True)
+        if _FINISH_COST > 0 and r.max() > 1.0:
+            done = _finish_by_stretch(traj, path, robot, limits, nodes, x, sc, lay,
+                                      stop_mask, r)
+            if done is not None:
+                done.info.update({
+                    "method": "casadi-jerk", "status": status, "iterations": iterations,
+                    "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
+                    "solves": solves, "build_time": build_time, "nodes": nodes.tolist(),
+                    "rows_left_out": left_out,
+                    "relaxation_gap": done.duration / relaxed - 1.0})
+                return done
         # Where an interval comes within _TARGET of a limit or breaks it, by the ratio r:
         # multiply its bound by (_AIM/r)^γ, doubling γ each time the same interval is
         # hit again (pushed down, the optimum tends to re-grow a bulge between check
@@ -973,6 +1005,54 @@ def _stretched(x: Array, sc: Array, lay: nlp.Layout, rho: float) -> Array:
         return x
     h, u, w, v, a, phi = lay.split(x)
     return lay.join(h * rho, u / rho**3, w / rho**4, v / rho, a / rho**2, phi)
+
+
+def _phase_stretched(x: Array, lay: nlp.Layout, rho: Array) -> Array:
+    """The scaled variables with interval k slowed down in time by ``rho[k]`` ≥ 1, one
+    factor per phase between stops (where ṡ = s̈ = 0, so the phases are independent)."""
+    h, u, w, v, a, phi = lay.split(x)
+    rn = np.concatenate([rho, rho[-1:]])      # a node takes its right interval's factor
+    return lay.join(h * rho, u / rho**3, w / rho**4, v / rn, a / rn**2, phi)
+
+
+def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits: Array,
+                       nodes: Array, x: Array, sc: Array, lay: nlp.Layout,
+                       stop_mask: Array, r: Array) -> PathTrajectory | None:
+    """The optimum ``traj`` slowed down, each phase between stops by the uniform time
+    stretch that brings its worst ratios ``r`` (3, N) to 1 − ``_FINISH_MARGIN``
+    (ṡ/ρ, s̈/ρ², s⃛/ρ³ scale velocity, acceleration and jerk by 1/ρ, 1/ρ², 1/ρ³, exactly),
+    when that lengthens the motion by at most ``_FINISH_COST``; certified like every
+    result (certification sub-grid, then the dense verify grid).  Where the dense grid
+    finds a higher peak than ``r`` had, the stretch is raised by that excess once.
+    None: too costly, or not certified."""
+    h = lay.split(x)[0] * sc[0]
+    phase = np.concatenate([[0], np.cumsum(stop_mask[1:lay.N])])
+    rho = np.ones(lay.N)
+    for attempt in range(2):
+        aim = 1.0 - _FINISH_MARGIN
+        need = np.maximum.reduce([np.ones(lay.N), r[0] / aim, np.sqrt(r[1] / aim),
+                                  np.cbrt(r[2] / aim)])
+        rho_p = np.ones(int(phase[-1]) + 1)
+        np.maximum.at(rho_p, phase, need)
+        rho = rho * rho_p[phase]
+        cost = float(np.dot(rho - 1.0, h) / h.sum())
+        if cost > _FINISH_COST:
+            return None
+        xs = _phase_stretched(x, lay, rho)
+        out = _trajectory(path, nodes, xs, sc, lay)
+        r = _interval_ratios(out, path, limits, nodes, xs, sc, lay, dense=False)
+        if r.max() > 1.0:
+            continue
+        rep = out.verify(robot)
+        if rep.ok:
+            out._duals = traj._duals  # type: ignore[attr-defined]
+            out._rows = traj._rows  # type: ignore[attr-defined]
+            out.info.update({"verify": rep.worst, "finish_stretch": float(rho.max()),
+                             "finish_cost": cost})
+            return out
+        if attempt == 0:
+            r = _interval_ratios(out, path, limits, nodes, xs, sc, lay, dense=True)
+    return None
 
 
 def _law(nodes: Array, x: Array, sc: Array, lay: nlp.Layout) -> PiecewiseTimeLaw:
