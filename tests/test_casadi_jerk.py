@@ -385,20 +385,28 @@ def test_phase_stretch_slows_each_phase_by_its_own_factor(arc_plan):
     assert _law_jumps(PathTrajectory(arc_plan.path, slow)) < 1e-6
 
 
-def test_a_certify_round_can_end_with_a_cheap_phase_stretch(arc, arc_plan, robot,
+@pytest.fixture(scope="module")
+def arc320(arc, robot):
+    """The Adept arc path on 320 intervals: its first solve breaks the jerk limit between
+    check points by 1.00045x at most, which the finishing stretch fixes."""
+    return plan_casadi_jerk(arc, robot, grid=320)
+
+
+def test_a_certify_round_can_end_with_a_cheap_phase_stretch(arc, arc320, robot,
                                                              monkeypatch):
     """Where the optimum breaks a limit between check points by little, the planner
     slows down the phases that break it instead of re-solving: certified, at most
     ``_FINISH_COST`` longer than that optimum, with fewer IPOPT iterations than the
     tightened re-solves.  With the finish switched off it re-solves."""
     import delta_opt.planners.casadi_jerk as cj
-    info = arc_plan.info
-    assert info["finish_stretch"] > 1.0                 # the arc path at 80 finishes so
+    info = arc320.info
+    assert info["finish_stretch"] > 1.0
     assert 0.0 < info["finish_cost"] <= cj._FINISH_COST
-    assert arc_plan.verify(robot).ok
+    assert info["relaxation_gap"] == pytest.approx(info["finish_cost"], rel=1e-6)
+    assert arc320.verify(robot).ok
     cost = cj._FINISH_COST
     monkeypatch.setattr(cj, "_FINISH_COST", 0.0)
-    again = cj.plan_casadi_jerk(arc, robot, grid=80)
+    again = cj.plan_casadi_jerk(arc, robot, grid=320)
     assert "finish_stretch" not in again.info and again.verify(robot).ok
     assert again.info["certify_rounds"] > info["certify_rounds"]
     assert again.info["iterations"] > info["iterations"]
@@ -406,7 +414,7 @@ def test_a_certify_round_can_end_with_a_cheap_phase_stretch(arc, arc_plan, robot
     n = len(info["solves"])
     assert ([sv["iterations"] for sv in again.info["solves"][:n]]
             == [sv["iterations"] for sv in info["solves"]])
-    assert abs(arc_plan.duration / again.duration - 1.0) < cost
+    assert abs(arc320.duration / again.duration - 1.0) < 2 * cost
 
 
 def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
@@ -422,14 +430,21 @@ def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
         return real(*args)
 
     monkeypatch.setattr(cj, "_finish_by_stretch", record)
-    cj.plan_casadi_jerk(arc, robot, grid=80)
-    assert seen
-    *head, r = seen[-1]
-    for under in (1.0, 1.0 - 2e-4, 1.0 - 1e-3):
-        out = real(*head, np.where(r > 1.0, 1.0 + (r - 1.0) * under, r))
+    cj.plan_casadi_jerk(arc, robot, grid=320)
+    assert len(seen) == 1
+    *head, r = seen[0]
+    # the excess as found, halved, and hidden entirely (then the first stretch is 1 and
+    # the second comes from the ratios of that unchanged optimum)
+    results = []
+    for given in (r, np.where(r > 1.0, 1.0 + (r - 1.0) / 2, r), np.minimum(r, 0.99)):
+        out = real(*head, given)
+        results.append(out)
         if out is not None:
             assert out.verify(robot).ok
             assert out.info["finish_cost"] <= cj._FINISH_COST
+    assert results[0] is not None and results[2] is not None
+    assert results[2].info["finish_stretch"] == pytest.approx(
+        results[0].info["finish_stretch"], rel=1e-12)
     monkeypatch.setattr(cj, "_FINISH_COST", 1e-9)        # too costly: no finish
     assert real(*head, r) is None
 

@@ -35,11 +35,11 @@ bound is multiplied by ((1 − 1e-3)/r)^γ (γ doubles when the same interval is
 and the NLP is re-solved from the previous optimum and multipliers.  Where slowing down
 the phases that break a limit (each phase between stops by its own uniform time stretch
 ρ, which scales velocity, acceleration and jerk by 1/ρ, 1/ρ², 1/ρ³ exactly) lengthens the
-motion by at most ``_FINISH_COST`` = 0.1 % (a fifth of the default ``rtol``), that
+motion by at most ``_FINISH_COST`` = 0.02 % (rtol/25 for the default ``rtol``), that
 stretched optimum is the result instead of another re-solve (:func:`_finish_by_stretch`;
 measured on the 8 benchmark paths at their converged grids, both versions alternated in
-one process: 0.89-0.94x the planning time on the arc paths, 0.93x in total, durations
--0.03 % to +0.03 %; on four random 10-30-point g2 paths 0.81-1.00x, +0.00 % to +0.09 %).
+one process: 0.88-0.93x the planning time on three of the four arc paths, where the last
+round's excess is small, durations -0.03 % to +0.01 %).
 The check is never loosened: the returned trajectory passes ``traj.verify(robot)``.
 
 *Stops.*  Where q' or q'' jumps across a breakpoint of the path (the ends of a tangent
@@ -185,9 +185,14 @@ _H_FLOOR = 0.5
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: a certify round ends with the optimum slowed down where it breaks a limit between
 #: check points (each phase between stops by its own uniform time stretch) instead of a
-#: tightened re-solve, when that lengthens the motion by at most this fraction (a fifth
-#: of the default rtol; measured: see the module docstring)
-_FINISH_COST = 1e-3
+#: tightened re-solve, when that lengthens the motion by at most this fraction (rtol/25
+#: for the default rtol).  Measured on the 200 random-limit tasks of bench_random.py
+#: (sub-millimetre blends, whose doubling often converges near rtol): with 1e-3, four
+#: more tasks stopped short of the grid convergence (185 instead of 189 of 200; the
+#: stretch lengthens each grid by up to 0.1 %, and the doubling's optima moved up to
+#: 0.2 %); with 2e-4 the same 189 converged, every duration within 0.09 % of the
+#: re-solved ones
+_FINISH_COST = 2e-4
 #: the ratio the finishing stretch aims at, 1 minus this: the certification sub-grid can
 #: miss a peak of the 20 kHz grid by a little (measured on the seed Adept arc path: jerk
 #: 0.999999 on the sub-grid, 1.0000034 on the 20 kHz grid after a stretch aimed at
@@ -1022,8 +1027,9 @@ def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits
     stretch that brings its worst ratios ``r`` (3, N) to 1 − ``_FINISH_MARGIN``
     (ṡ/ρ, s̈/ρ², s⃛/ρ³ scale velocity, acceleration and jerk by 1/ρ, 1/ρ², 1/ρ³, exactly),
     when that lengthens the motion by at most ``_FINISH_COST``; certified like every
-    result (certification sub-grid, then the dense verify grid).  Where the dense grid
-    finds a higher peak than ``r`` had, the stretch is raised by that excess once.
+    result (certification sub-grid, then the dense verify grid).  Where the stretched
+    optimum still breaks a limit (a peak that ``r`` missed), the stretch is raised once
+    by the ratios it then has on the sub-grid, or on the sub-grid and the dense grid.
     None: too costly, or not certified."""
     h = lay.split(x)[0] * sc[0]
     phase = np.concatenate([[0], np.cumsum(stop_mask[1:lay.N])])
