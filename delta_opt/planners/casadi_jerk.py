@@ -839,32 +839,30 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         # certification: the sub-grid of every interval first (cheap); only when it
         # passes, the 20 kHz verify grid, which localises the rare miss for a re-solve
         r = peaks.max(axis=1)
+        done: PathTrajectory | None = None
+        worst: dict[str, float] | None = None
         if r.max() <= 1.0:
             rep = traj.verify(robot)
             if rep.ok:
-                traj.info.update({
-                    "method": "casadi-jerk", "status": status, "iterations": iterations,
-                    "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
-                    "solves": solves, "build_time": build_time, "verify": rep.worst,
-                    "nodes": nodes.tolist(), "rows_left_out": left_out,
-                    "relaxation_gap": traj.duration / relaxed - 1.0})
-                return traj
-            if rep.joint_margin < 0:   # a property of the path, not of the timing
+                done, worst = traj, rep.worst
+            elif rep.joint_margin < 0:   # a property of the path, not of the timing
                 raise SolverError("dense-grid verification failed: "
                                   + "; ".join(rep.violations), status="not_verified",
                                   best=traj)
-            r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=True)
-        if _FINISH_COST > 0 and r.max() > 1.0:
+            else:
+                r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=True)
+        if done is None and _FINISH_COST > 0 and r.max() > 1.0:
             done = _finish_by_stretch(traj, path, robot, limits, nodes, x, sc, lay,
                                       stop_mask, r)
-            if done is not None:
-                done.info.update({
-                    "method": "casadi-jerk", "status": status, "iterations": iterations,
-                    "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
-                    "solves": solves, "build_time": build_time, "nodes": nodes.tolist(),
-                    "rows_left_out": left_out,
-                    "relaxation_gap": done.duration / relaxed - 1.0})
-                return done
+            worst = None if done is None else done.info["verify"]
+        if done is not None:
+            done.info.update({
+                "method": "casadi-jerk", "status": status, "iterations": iterations,
+                "grid": N, "stops": stops.tolist(), "certify_rounds": rnd,
+                "solves": solves, "build_time": build_time, "verify": worst,
+                "nodes": nodes.tolist(), "rows_left_out": left_out,
+                "relaxation_gap": done.duration / relaxed - 1.0})
+            return done
         # Where an interval comes within _TARGET of a limit or breaks it, by the ratio r:
         # multiply its bound by (_AIM/r)^γ, doubling γ each time the same interval is
         # hit again (pushed down, the optimum tends to re-grow a bulge between check
@@ -1008,8 +1006,7 @@ def _stretched(x: Array, sc: Array, lay: nlp.Layout, rho: float) -> Array:
     (h·ρ, s⃛/ρ³, s⁗/ρ⁴, ṡ/ρ, s̈/ρ²; the anchors' time fractions unchanged)."""
     if rho <= 1.0:
         return x
-    h, u, w, v, a, phi = lay.split(x)
-    return lay.join(h * rho, u / rho**3, w / rho**4, v / rho, a / rho**2, phi)
+    return _phase_stretched(x, lay, np.full(lay.N, rho))
 
 
 def _phase_stretched(x: Array, lay: nlp.Layout, rho: Array) -> Array:
@@ -1022,7 +1019,7 @@ def _phase_stretched(x: Array, lay: nlp.Layout, rho: Array) -> Array:
 
 def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits: Array,
                        nodes: Array, x: Array, sc: Array, lay: nlp.Layout,
-                       stop_mask: Array, r: Array) -> PathTrajectory | None:
+                       stop_mask: NDArray[np.bool_], r: Array) -> PathTrajectory | None:
     """The optimum ``traj`` slowed down, each phase between stops by the uniform time
     stretch that brings its worst ratios ``r`` (3, N) to 1 − ``_FINISH_MARGIN``
     (ṡ/ρ, s̈/ρ², s⃛/ρ³ scale velocity, acceleration and jerk by 1/ρ, 1/ρ², 1/ρ³, exactly),
@@ -1034,8 +1031,8 @@ def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits
     h = lay.split(x)[0] * sc[0]
     phase = np.concatenate([[0], np.cumsum(stop_mask[1:lay.N])])
     rho = np.ones(lay.N)
+    aim = 1.0 - _FINISH_MARGIN
     for attempt in range(2):
-        aim = 1.0 - _FINISH_MARGIN
         need = np.maximum.reduce([np.ones(lay.N), r[0] / aim, np.sqrt(r[1] / aim),
                                   np.cbrt(r[2] / aim)])
         rho_p = np.ones(int(phase[-1]) + 1)
