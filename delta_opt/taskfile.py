@@ -129,9 +129,7 @@ def load(path: str | Path) -> TaskFile:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ValidationError(f"task file {path.name}: not valid JSON ({exc})") from None
-    if not isinstance(doc, dict):
-        raise ValidationError(f"task file {path.name}: the top level must be a mapping")
-    return parse(doc)
+    return parse(doc, source=path.name)
 
 
 #: the keys a task file may have, at each place: a misspelt key (``grid`` for
@@ -154,9 +152,12 @@ def _known(d: dict[str, Any], where: str) -> None:
                               f"{where} (valid: {', '.join(_KEYS[where])})")
 
 
-def parse(doc: dict[str, Any]) -> TaskFile:
+def parse(doc: dict[str, Any], source: str | None = None) -> TaskFile:
+    """Validate a task file's document (``source``: the file's name, for the messages)."""
     if not isinstance(doc, dict):
-        raise ValidationError("task file: must be a mapping with at least the key `task`")
+        where = "task file" if source is None else f"task file {source}"
+        raise ValidationError(f"{where}: the top level must be a mapping with at least the "
+                              "key `task`")
     _known(doc, "the top level")
     robot = _robot(doc.get("robot", "seed"))
     if "limits" in doc:

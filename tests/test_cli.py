@@ -106,6 +106,7 @@ def test_plan_json_output_and_exit_status_on_violation(tmp_path):
     ("robot: seed\nmethod: warp\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
      "unknown method 'warp'"),
     ("[1, 2", "not valid YAML"),
+    ("- robot: seed\n", "task file bad.yaml: the top level must be a mapping"),
     # a misspelt key is an error, never ignored (a planner option belongs in `options`)
     ("grid: 80\ntask: {type: waypoints, points: [[0,0,-0.4],[0.1,0,-0.4]]}\n",
      "unknown key(s) 'grid' in the top level (valid: robot, limits, method, task,"),

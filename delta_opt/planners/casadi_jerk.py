@@ -201,6 +201,16 @@ _FINISH_COST = 2e-4
 _FINISH_MARGIN = 1e-4
 
 
+class _RoundError(SolverError):
+    """IPOPT failed in a certify round of a grid; ``round_optimum`` is the last round
+    solved on that grid (None if it was the first), from which the doubling can go on."""
+
+    def __init__(self, message: str, status: str, best: PathTrajectory | None,
+                 round_optimum: PathTrajectory | None) -> None:
+        super().__init__(message, status=status, best=best)
+        self.round_optimum = round_optimum
+
+
 @checked_options
 def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                      rtol: float = 0.005, initial_grid: int = 40, max_grid: int = 2048,
@@ -355,7 +365,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
                                curvature=curvature, rows=rows)
         except SolverError as exc:
             best = (exc.best if exc.status == "not_certified"
-                    else getattr(exc, "round_optimum", None))
+                    else exc.round_optimum if isinstance(exc, _RoundError) else None)
             if grid is not None or n == grids[-1] or not isinstance(best, PathTrajectory):
                 raise
             # the certify loop stalled on this grid (measured: irb360 random task 23 at
@@ -788,11 +798,9 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                            "fallback_after": status})
             x = np.asarray(sol["x"]).ravel()
             if status2 not in _OK or not np.all(np.isfinite(x)):
-                exc = SolverError(f"IPOPT failed on grid {N} (certify round {rnd}; "
+                raise _RoundError(f"IPOPT failed on grid {N} (certify round {rnd}; "
                                   f"first attempt: {status})", status=status2,
-                                  best=_try_traj(path, nodes, x, sc, lay))
-                exc.round_optimum = traj     # the last round solved on this grid, or None
-                raise exc
+                                  best=_try_traj(path, nodes, x, sc, lay), round_optimum=traj)
             status = status2
         lam_g = np.zeros(keep.size)
         lam_g[sel] = np.asarray(sol["lam_g"]).ravel()
