@@ -368,7 +368,15 @@ class PathTrajectory(Trajectory):
 
     def _eval_upto(self, t: Array, orders: int) -> Array:
         """q … its ``orders``-th time derivative, with the path's jets only up to that
-        order (cheaper IK for orders < 3) and without the jet cache."""
+        order (cheaper IK for orders < 3) and without the jet cache: compiled where
+        :mod:`._dense` covers the path and the law (the same values to round-off), else
+        in numpy."""
+        clip = self._dense_clip()
+        if clip is not None:
+            from . import _dense
+            E = _dense.evaluate(self, t, orders, *clip)
+            if E is not None:
+                return E
         if orders >= 3:
             return self._eval_all(t)
         s = self._s(t)
@@ -385,6 +393,16 @@ class PathTrajectory(Trajectory):
         """q(t) from the jets Q taken at ``s`` = ``self._s(t)`` (Q[0]; overridden where
         ``_s`` moves s off the law's, e.g. one-sided at grid points)."""
         return Q[0]
+
+    def _dense_clip(self) -> tuple[tuple[Array, Array] | None, bool] | None:
+        """How :meth:`_s` and :meth:`_position` act, for the compiled evaluation: the
+        bounds (lo, hi) per law piece to which s is clipped (None: [0, length]) and
+        whether the position is carried back to the law's s; None where a subclass
+        changes them in a way the compiled code does not know (numpy evaluates)."""
+        cls = type(self)
+        if cls._s is PathTrajectory._s and cls._position is PathTrajectory._position:
+            return None, False
+        return None
 
     def cartesian_deviation(self, rate: float = 2000.0) -> float:
         """Largest distance [m] between FK of the trajectory and the Cartesian path

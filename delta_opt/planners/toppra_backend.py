@@ -478,6 +478,11 @@ class ToppraTrajectory(PathTrajectory):
         ds = np.clip(self.law._eval(t, 0), 0.0, self.path.length) - s_in
         return Q[0] + Q[1] * ds[:, None]
 
+    def _dense_clip(self) -> tuple[tuple[Array, Array] | None, bool] | None:
+        lo, hi = self.grid[:-1], self.grid[1:]
+        eps = _ONE_SIDED * (hi - lo)
+        return (lo + eps, hi - eps), True
+
     def _eval_all(self, t: Array) -> Array:
         E = super()._eval_all(t)
         Q, _, s_in = self._jet_at(t)
@@ -643,9 +648,10 @@ def _violating_intervals(traj: ToppraTrajectory, grid: Array, limits: Limits,
     """Indices of grid intervals where velocity or acceleration exceeds its limit."""
     t = traj.dense_times(rate)
     lim = limits.as_array()
+    E = traj._eval_upto(t, 2)             # q̇, q̈ as verify evaluates them
     bad = np.zeros(len(t), dtype=bool)
     for k in (1, 2):
-        bad |= np.any(np.abs(traj(t, k)) > lim[k - 1] * (1 + 1e-12), axis=1)
+        bad |= np.any(np.abs(E[k]) > lim[k - 1] * (1 + 1e-12), axis=1)
     s = traj.law(t[bad])
     idx = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, len(grid) - 2)
     return np.unique(idx)

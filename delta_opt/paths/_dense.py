@@ -1,0 +1,184 @@
+"""Private: the dense evaluation of a path trajectory (verification grids), compiled.
+
+``verify`` evaluates a trajectory at 20 kHz: a 0.93 s motion is 18 600 samples of the
+path, its IK jets and the time law.  In numpy that costs ~0.5 µs per sample (the path's
+segment dispatch, ~60 temporaries of the IK jets, the law's PPoly), a certificate that
+costs more than the plan it certifies on long motions (TOPP-RA on the 10-point
+``waypoints`` path: 9 ms of verification against 3 ms of toppra).  ``_dense.c`` runs
+the same formulas per sample, in the same order of operations, compiled without
+``-ffast-math`` or contracted multiply-adds; it agrees with the numpy path to
+round-off (the matrix products and sums of numpy may add in another order: checked in
+the tests to 1e-12 relative) and takes a fraction of its time.
+
+Covered: a :class:`~delta_opt.paths.base.CartesianJointPath` over a line, an arc, a
+quintic Bézier blend or a composite of them, with a
+:class:`~delta_opt.paths.base.PiecewiseTimeLaw`; everything else (joint-space paths,
+other laws) stays in numpy, as does a sample out of reach or at a singularity (numpy
+then raises the error that names it).  The library is built once with the C compiler
+and cached like the CasADi functions (:mod:`delta_opt.planners._compiled`:
+``DELTA_OPT_CACHE``, ``DELTA_OPT_JIT=0`` switches it off); without a compiler numpy
+does all of it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .base import CartesianJointPath, PiecewiseTimeLaw
+from .geometry import Arc, CompositePath, Line, QuinticBezierBlend, _GL_NODES, _GL_WEIGHTS
+
+if TYPE_CHECKING:
+    from .base import PathTrajectory
+
+Array = np.ndarray
+_LOG = logging.getLogger("delta_opt")
+_SOURCE = Path(__file__).with_name("_dense.c")
+_STATE: dict[str, Any] = {"lib": None, "tried": False, "fallback": None}
+
+_D = ctypes.POINTER(ctypes.c_double)
+_L = ctypes.POINTER(ctypes.c_long)
+#: numpy's dtype of a C long
+_LONG = np.dtype(f"=i{ctypes.sizeof(ctypes.c_long)}")
+
+
+def status() -> dict[str, Any]:
+    """``compiled`` (the library is loaded) and ``fallback`` (why not, or None)."""
+    return {"compiled": _STATE["lib"] is not None, "fallback": _STATE["fallback"]}
+
+
+def _library() -> Any:
+    """The loaded kernel, built on first use; None where switched off (checked at every
+    call, like the CasADi functions) or where it cannot be built (tried once)."""
+    from ..planners import _compiled
+    if not _compiled.enabled():
+        _STATE["fallback"] = "switched off by DELTA_OPT_JIT"
+        return None
+    if _STATE["tried"]:
+        return _STATE["lib"]
+    _STATE["tried"] = True
+    try:
+        cc = _compiled.compiler()
+        if cc is None:
+            raise OSError(f"no C compiler {_compiled._compiler_command()!r} on the PATH")
+        src = _SOURCE.read_text()
+        key = hashlib.sha256("\n".join([src, cc, *_compiled.FLAGS]).encode())
+        lib_path = _compiled._find_or_build(src, cc, f"dense_{key.hexdigest()[:20]}.so")
+        lib = ctypes.CDLL(str(lib_path))
+        f = lib.dense_eval
+        f.restype = ctypes.c_long
+        f.argtypes = [ctypes.c_long, _D, ctypes.c_long, _D, _D, _D, _D, _D, _L, _D, _D,
+                      ctypes.c_int, ctypes.c_double, ctypes.c_long, _D, _D, _L, _L, _D, _D,
+                      ctypes.c_int, _D]
+        lib.set_gauss.restype = None
+        lib.set_gauss.argtypes = [_D, _D]
+        x = np.ascontiguousarray(_GL_NODES, dtype=float)
+        w = np.ascontiguousarray(_GL_WEIGHTS, dtype=float)
+        lib.set_gauss(_ptr(x), _ptr(w))
+    except Exception as exc:  # noqa: BLE001 - numpy computes the same
+        _STATE["fallback"] = f"{type(exc).__name__}: {exc}"
+        _LOG.info("dense trajectory evaluation runs in numpy, not compiled (%s)",
+                  _STATE["fallback"])
+        return None
+    _STATE["lib"] = lib
+    return lib
+
+
+def _ptr(a: Array) -> Any:
+    return a.ctypes.data_as(_D if a.dtype == np.float64 else _L)
+
+
+def _segment(seg: Any) -> tuple[int, list[float]] | None:
+    t = type(seg)
+    if t is Line:
+        return 0, [*seg.start, *seg.tangent]
+    if isinstance(seg, Arc) and t._fill is Arc._fill:
+        return 1, [*seg.center, seg.radius, *seg._u, *seg._v]
+    if t is QuinticBezierBlend:
+        a = seg._a
+        n = len(seg._uk) - 1
+        return 2, [seg.length, float(n), *a[0].ravel(), *a[1].ravel(), *a[2].ravel(),
+                   *a[3].ravel(), *seg._speed2, *seg._uk, *seg._sk, *seg._sigk]
+    return None
+
+
+def _pack_path(jp: Any) -> tuple[Array, ...] | None:
+    """The path's segments as arrays for the kernel (cached on the path), or None."""
+    cached = getattr(jp, "_dense_pack", False)
+    if cached is not False:
+        return cached  # type: ignore[no-any-return]
+    out = None
+    cart = jp.cartesian
+    if isinstance(cart, CompositePath):
+        ok = (type(cart)._fill is CompositePath._fill
+              and type(cart).segment_index is CompositePath.segment_index)
+        segs, off = (cart.segments, np.asarray(cart.offsets, dtype=float)) if ok else ((), None)
+    else:
+        segs, off = (cart,), np.array([0.0, cart.length])
+    packed = [_segment(s) for s in segs]
+    if segs and all(p is not None for p in packed):
+        starts, par = [], []
+        for _, vals in packed:  # type: ignore[misc]
+            starts.append(len(par))
+            par.extend(vals)
+        g = jp.robot.geometry
+        from ..kinematics.numeric import SINGULAR_TOL
+        geo = np.array([g.L, g.l, g.r - g.R, SINGULAR_TOL * 2.0 * g.L * g.l,
+                        *np.asarray(g.u, dtype=float).ravel()])
+        out = (np.ascontiguousarray(off), np.array([s.length for s in segs], dtype=float),
+               np.array([p[0] for p in packed], dtype=_LONG),  # type: ignore[index]
+               np.array(starts, dtype=_LONG), np.array(par, dtype=float), geo)
+    jp._dense_pack = out
+    return out
+
+
+def _pack_law(law: PiecewiseTimeLaw) -> tuple[Array, ...]:
+    cached = getattr(law, "_dense_pack", None)
+    if cached is None:
+        cs = [np.ascontiguousarray(pp.c, dtype=float) for pp in law._pp]
+        cached = (np.ascontiguousarray(law._x, dtype=float), *cs,
+                  np.array([c.shape[0] for c in cs], dtype=_LONG))
+        law._dense_pack = cached  # type: ignore[attr-defined]
+    return cached  # type: ignore[no-any-return]
+
+
+def evaluate(traj: PathTrajectory, t: Array, orders: int,
+             bounds: tuple[Array, Array] | None, carry: bool) -> Array | None:
+    """q … its ``orders``-th time derivative at ``t`` (orders + 1, len(t), 3), or None
+    where the kernel does not cover the trajectory (numpy then evaluates it).
+
+    ``bounds`` = (lo, hi): the path parameter of law piece j is clipped to
+    [lo[j], hi[j]] (None: [0, length]); ``carry``: the position is carried back from
+    the clipped parameter to the law's to first order (:class:`ToppraTrajectory`)."""
+    jp, law = traj.path, traj.law
+    if type(jp) is not CartesianJointPath or type(law) is not PiecewiseTimeLaw:
+        return None
+    lib = _library()
+    if lib is None:
+        return None
+    path = _pack_path(jp)
+    if path is None:
+        return None
+    tb, c0, c1, c2, c3, rows = _pack_law(law)
+    if c0.dtype != np.float64 or rows.min() < 1:
+        return None
+    K = len(tb) - 1
+    L = float(jp.length)
+    if bounds is None:
+        lo, hi = np.zeros(K), np.full(K, L)
+    else:
+        lo, hi = (np.ascontiguousarray(b, dtype=float) for b in bounds)
+    ta = np.ascontiguousarray(t, dtype=float)
+    n = len(ta)
+    E = np.empty((orders + 1, n, 3))
+    off, slen, stype, spar, par, geo = path
+    rc = lib.dense_eval(n, _ptr(ta), len(tb), _ptr(tb), _ptr(c0), _ptr(c1), _ptr(c2),
+                        _ptr(c3), _ptr(rows), _ptr(lo), _ptr(hi), int(carry), L,
+                        len(slen), _ptr(off), _ptr(slen), _ptr(stype), _ptr(spar), _ptr(par),
+                        _ptr(geo), int(orders), E.ctypes.data_as(_D))
+    return E if rc == 0 else None
