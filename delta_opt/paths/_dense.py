@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .base import CartesianJointPath, PiecewiseTimeLaw
-from .geometry import Arc, CompositePath, Line, QuinticBezierBlend, _GL_NODES, _GL_WEIGHTS
+from .geometry import _GL_NODES, _GL_WEIGHTS, Arc, CompositePath, Line, QuinticBezierBlend
 
 if TYPE_CHECKING:
     from .base import PathTrajectory
@@ -108,33 +108,41 @@ def _segment(seg: Any) -> tuple[int, list[float]] | None:
 
 
 def _pack_path(jp: Any) -> tuple[Array, ...] | None:
-    """The path's segments as arrays for the kernel (cached on the path), or None."""
-    cached = getattr(jp, "_dense_pack", False)
+    """The path's segments and the robot's geometry as arrays for the kernel (cached on
+    the path), or None where a segment is not covered."""
+    cached: tuple[Array, ...] | None | bool = getattr(jp, "_dense_pack", False)
     if cached is not False:
-        return cached  # type: ignore[no-any-return]
-    out = None
+        return cached  # type: ignore[return-value]
+    jp._dense_pack = out = _pack(jp)
+    return out
+
+
+def _pack(jp: Any) -> tuple[Array, ...] | None:
+    from ..kinematics.numeric import SINGULAR_TOL
     cart = jp.cartesian
     if isinstance(cart, CompositePath):
-        ok = (type(cart)._fill is CompositePath._fill
-              and type(cart).segment_index is CompositePath.segment_index)
-        segs, off = (cart.segments, np.asarray(cart.offsets, dtype=float)) if ok else ((), None)
+        if (type(cart)._fill is not CompositePath._fill
+                or type(cart).segment_index is not CompositePath.segment_index):
+            return None
+        segs, off = tuple(cart.segments), np.asarray(cart.offsets, dtype=float)
     else:
         segs, off = (cart,), np.array([0.0, cart.length])
-    packed = [_segment(s) for s in segs]
-    if segs and all(p is not None for p in packed):
-        starts, par = [], []
-        for _, vals in packed:  # type: ignore[misc]
-            starts.append(len(par))
-            par.extend(vals)
-        g = jp.robot.geometry
-        from ..kinematics.numeric import SINGULAR_TOL
-        geo = np.array([g.L, g.l, g.r - g.R, SINGULAR_TOL * 2.0 * g.L * g.l,
-                        *np.asarray(g.u, dtype=float).ravel()])
-        out = (np.ascontiguousarray(off), np.array([s.length for s in segs], dtype=float),
-               np.array([p[0] for p in packed], dtype=_LONG),  # type: ignore[index]
-               np.array(starts, dtype=_LONG), np.array(par, dtype=float), geo)
-    jp._dense_pack = out
-    return out
+    types: list[int] = []
+    starts: list[int] = []
+    par: list[float] = []
+    for seg in segs:
+        packed = _segment(seg)
+        if packed is None:
+            return None
+        types.append(packed[0])
+        starts.append(len(par))
+        par.extend(packed[1])
+    g = jp.robot.geometry
+    geo = np.array([g.L, g.l, g.r - g.R, SINGULAR_TOL * 2.0 * g.L * g.l,
+                    *np.asarray(g.u, dtype=float).ravel()])
+    return (np.ascontiguousarray(off), np.array([seg.length for seg in segs], dtype=float),
+            np.array(types, dtype=_LONG), np.array(starts, dtype=_LONG),
+            np.array(par, dtype=float), geo)
 
 
 def _pack_law(law: PiecewiseTimeLaw) -> tuple[Array, ...]:
