@@ -26,7 +26,7 @@ ROBOT = DeltaRobot.preset("seed")
 
 
 def _numpy_only(monkeypatch):
-    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": True, "fallback": "test"})
+    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": True, "error": "test"})
 
 
 def _law_345(length: float, duration: float) -> PiecewiseTimeLaw:
@@ -104,7 +104,7 @@ def test_the_benchmark_verification_runs_compiled():
 def fresh(monkeypatch, tmp_path):
     monkeypatch.setenv("DELTA_OPT_CACHE", str(tmp_path))
     monkeypatch.delenv("DELTA_OPT_JIT", raising=False)
-    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": False, "fallback": None})
+    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": False, "error": None})
     return tmp_path
 
 
@@ -117,7 +117,7 @@ def test_switched_off_or_without_a_compiler_numpy_evaluates(trajectories, fresh,
     assert "DELTA_OPT_JIT" in _dense.status()["fallback"]
     assert np.all(np.isfinite(traj._eval_upto(t, 2)))
     assert not list(fresh.glob("*.so"))
-    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": False, "fallback": None})
+    monkeypatch.setattr(_dense, "_STATE", {"lib": None, "tried": False, "error": None})
     monkeypatch.delenv("DELTA_OPT_JIT")
     monkeypatch.setenv("CC", "no-such-compiler-delta-opt")
     with caplog.at_level(logging.INFO, logger="delta_opt"):

@@ -18,7 +18,7 @@
 #include <math.h>
 
 static double GL_W[12];
-static double GL_XV[12];
+static double GL_X[12];
 
 /* index of the last b[i] <= x in b[0..n-1] (numpy searchsorted side="right" minus 1),
    clipped to [0, hi] */
@@ -99,7 +99,7 @@ static double bz_speed(const double *sp2, double u) {
 
 static double bz_integrate(const double *sp2, double u0, double u1) {
     double half = 0.5 * (u1 - u0), mid = 0.5 * (u1 + u0), acc = 0.0;
-    for (int i = 0; i < 12; i++) acc += bz_speed(sp2, mid + half * GL_XV[i]) * GL_W[i];
+    for (int i = 0; i < 12; i++) acc += bz_speed(sp2, mid + half * GL_X[i]) * GL_W[i];
     return half * acc;
 }
 
@@ -275,7 +275,7 @@ long dense_eval(long n, const double *t, long nb, const double *tb,
 
 void set_gauss(const double *x, const double *w) {
     for (int i = 0; i < 12; i++) {
-        GL_XV[i] = x[i];
+        GL_X[i] = x[i];
         GL_W[i] = w[i];
     }
 }

@@ -8,7 +8,7 @@ costs more than the plan it certifies on long motions (TOPP-RA on the 10-point
 the same formulas per sample, in the same order of operations, compiled without
 ``-ffast-math`` or contracted multiply-adds; it agrees with the numpy path to
 round-off (the matrix products and sums of numpy may add in another order: checked in
-the tests to 1e-12 relative) and takes a fraction of its time.
+the tests to 1e-11 relative) and takes a fraction of its time.
 
 Covered: a :class:`~delta_opt.paths.base.CartesianJointPath` over a line, an arc, a
 quintic Bézier blend or a composite of them, with a
@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 Array = np.ndarray
 _LOG = logging.getLogger("delta_opt")
 _SOURCE = Path(__file__).with_name("_dense.c")
-_STATE: dict[str, Any] = {"lib": None, "tried": False, "fallback": None}
+#: the loaded kernel, whether a build was tried, and why it failed
+_STATE: dict[str, Any] = {"lib": None, "tried": False, "error": None}
 
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_long)
@@ -48,8 +49,11 @@ _LONG = np.dtype(f"=i{ctypes.sizeof(ctypes.c_long)}")
 
 
 def status() -> dict[str, Any]:
-    """``compiled`` (the library is loaded) and ``fallback`` (why not, or None)."""
-    return {"compiled": _STATE["lib"] is not None, "fallback": _STATE["fallback"]}
+    """``compiled`` (verify runs the kernel) and ``fallback`` (why not, or None)."""
+    from ..planners import _compiled
+    if not _compiled.enabled():
+        return {"compiled": False, "fallback": "switched off by DELTA_OPT_JIT"}
+    return {"compiled": _STATE["lib"] is not None, "fallback": _STATE["error"]}
 
 
 def _library() -> Any:
@@ -57,7 +61,6 @@ def _library() -> Any:
     call, like the CasADi functions) or where it cannot be built (tried once)."""
     from ..planners import _compiled
     if not _compiled.enabled():
-        _STATE["fallback"] = "switched off by DELTA_OPT_JIT"
         return None
     if _STATE["tried"]:
         return _STATE["lib"]
@@ -81,9 +84,9 @@ def _library() -> Any:
         w = np.ascontiguousarray(_GL_WEIGHTS, dtype=float)
         lib.set_gauss(_ptr(x), _ptr(w))
     except Exception as exc:  # noqa: BLE001 - numpy computes the same
-        _STATE["fallback"] = f"{type(exc).__name__}: {exc}"
+        _STATE["error"] = f"{type(exc).__name__}: {exc}"
         _LOG.info("dense trajectory evaluation runs in numpy, not compiled (%s)",
-                  _STATE["fallback"])
+                  _STATE["error"])
         return None
     _STATE["lib"] = lib
     return lib
@@ -173,8 +176,6 @@ def evaluate(traj: PathTrajectory, t: Array, orders: int,
     if path is None:
         return None
     tb, c0, c1, c2, c3, rows = _pack_law(law)
-    if c0.dtype != np.float64 or rows.min() < 1:
-        return None
     K = len(tb) - 1
     L = float(jp.length)
     if bounds is None:
