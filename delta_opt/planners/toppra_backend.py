@@ -460,12 +460,18 @@ class ToppraTrajectory(PathTrajectory):
     def breakpoints(self) -> Array:
         return self._bp.copy()
 
+    def _piece_bounds(self) -> tuple[Array, Array]:
+        """The path parameter of each law piece, one-sided: its grid interval moved in by
+        ``_ONE_SIDED`` of its length at both ends."""
+        lo, hi = self.grid[:-1], self.grid[1:]
+        eps = _ONE_SIDED * (hi - lo)
+        return lo + eps, hi - eps
+
     def _s(self, t: Array) -> Array:
         tb = self.law.breakpoints
         k = np.clip(np.searchsorted(tb, t, side="right") - 1, 0, len(tb) - 2)
-        lo, hi = self.grid[k], self.grid[k + 1]
-        eps = _ONE_SIDED * (hi - lo)
-        return np.clip(self.law._eval(t, 0), lo + eps, hi - eps)
+        lo, hi = self._piece_bounds()
+        return np.clip(self.law._eval(t, 0), lo[k], hi[k])
 
     def _eval(self, t: Array, order: int) -> Array:
         if order == 0:
@@ -479,9 +485,7 @@ class ToppraTrajectory(PathTrajectory):
         return Q[0] + Q[1] * ds[:, None]
 
     def _dense_clip(self) -> tuple[tuple[Array, Array] | None, bool] | None:
-        lo, hi = self.grid[:-1], self.grid[1:]
-        eps = _ONE_SIDED * (hi - lo)
-        return (lo + eps, hi - eps), True
+        return self._piece_bounds(), True
 
     def _eval_all(self, t: Array) -> Array:
         E = super()._eval_all(t)
