@@ -163,6 +163,9 @@ def _numpy_values(traj, t):
 
 
 def test_what_the_kernel_does_not_cover_stays_in_numpy():
+    jp0 = adept_path(ROBOT, style="arc").joint_path(ROBOT)
+    traj0 = PathTrajectory(jp0, _law_345(jp0.length, 0.4))
+    assert _dense.evaluate(traj0, np.linspace(0.0, 0.4, 9), 0, None, False) is None
     from delta_opt.paths.joint import JointWaypointPath
     q = ROBOT.ik(np.array([[-0.1, 0.0, ROBOT.adept_z], [0.1, 0.0, ROBOT.adept_z]]))
     jp = JointWaypointPath(ROBOT, q, rho=0.0)

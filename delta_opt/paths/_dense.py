@@ -167,7 +167,8 @@ def evaluate(traj: PathTrajectory, t: Array, orders: int,
     [lo[j], hi[j]] (None: [0, length]); ``carry``: the position is carried back from
     the clipped parameter to the law's to first order (:class:`ToppraTrajectory`)."""
     jp, law = traj.path, traj.law
-    if type(jp) is not CartesianJointPath or type(law) is not PiecewiseTimeLaw:
+    if (type(jp) is not CartesianJointPath or type(law) is not PiecewiseTimeLaw
+            or orders not in (1, 2, 3)):        # the kernel writes q̇ at least
         return None
     lib = _library()
     if lib is None:
