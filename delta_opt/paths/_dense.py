@@ -23,7 +23,6 @@ does all of it.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -66,13 +65,7 @@ def _library() -> Any:
         return _STATE["lib"]
     _STATE["tried"] = True
     try:
-        cc = _compiled.compiler()
-        if cc is None:
-            raise OSError(f"no C compiler {_compiled._compiler_command()!r} on the PATH")
-        src = _SOURCE.read_text()
-        key = hashlib.sha256("\n".join([src, cc, *_compiled.FLAGS]).encode())
-        lib_path = _compiled._find_or_build(src, cc, f"dense_{key.hexdigest()[:20]}.so")
-        lib = ctypes.CDLL(str(lib_path))
+        lib = ctypes.CDLL(str(_compiled.library(_SOURCE.read_text(), "dense")))
         f = lib.dense_eval
         f.restype = ctypes.c_long
         f.argtypes = [ctypes.c_long, _D, ctypes.c_long, _D, _D, _D, _D, _D, _L, _D, _D,

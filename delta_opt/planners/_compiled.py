@@ -88,24 +88,28 @@ def compiled(f: Any, reverse: bool = False) -> Any:
         return f
     try:
         import casadi as ca
-        cc = compiler()
-        if cc is None:
-            raise OSError(f"no C compiler {_compiler_command()!r} on the PATH")
         gen = ca.CodeGenerator(f.name(), {"with_header": False})
         gen.add(f)
         if reverse:
             gen.add(f.reverse(1))
-        src = gen.dump()
-        version = str(getattr(ca, "__version__", ""))
-        key = hashlib.sha256("\n".join([src, cc, *FLAGS, version]).encode())
-        name = f"{f.name()}_{key.hexdigest()[:20]}.so"
-        lib = _find_or_build(src, cc, name)
+        lib = library(gen.dump(), f.name(), str(getattr(ca, "__version__", "")))
         out = ca.external(f.name(), str(lib))
     except Exception as exc:  # noqa: BLE001 - any failure: the virtual machine does the same
         _fall_back(f"{type(exc).__name__}: {exc}")
         return f
     _STATE["compiled"] += 1
     return out
+
+
+def library(src: str, stem: str, *key_parts: str) -> Path:
+    """The shared library of the C source ``src``, from the cache or built there, named
+    ``<stem>_<hash>.so`` by a hash of the source, the compiler command, the flags and
+    ``key_parts``.  Raises OSError without a compiler, CompileError where it fails."""
+    cc = compiler()
+    if cc is None:
+        raise OSError(f"no C compiler {_compiler_command()!r} on the PATH")
+    key = hashlib.sha256("\n".join([src, cc, *FLAGS, *key_parts]).encode())
+    return _find_or_build(src, cc, f"{stem}_{key.hexdigest()[:20]}.so")
 
 
 def _find_or_build(src: str, compiler: str, name: str) -> Path:
