@@ -22,6 +22,8 @@ import statistics
 import time
 from pathlib import Path
 
+from bench_casadi_jerk import TASKS  # the benchmark paths of the CasADi grids
+
 from delta_opt import DeltaRobot
 from delta_opt.paths import _dense
 from delta_opt.paths.blend import adept_path
@@ -79,13 +81,9 @@ def toppra_vs_raw(lib: object, repeats: int) -> None:
 def casadi_vs_toppra(lib: object, repeats: int) -> None:
     tasks = json.loads(RESULTS.read_text())["tasks"]
     print(f"CasADi vs TOPP-RA at the stored CasADi grid, medians of {repeats} alternated runs")
-    builders = {"adept-path arc": lambda r: adept_path(r, style="arc"),
-                "adept-path g2": lambda r: adept_path(r, style="g2"),
-                "waypoints arc": lambda r: waypoints_path(r, style="arc"),
-                "waypoints g2": lambda r: waypoints_path(r, style="g2")}
     for t in tasks:
         robot = DeltaRobot.preset(t["robot"])
-        jp = builders[t["task"]](robot).joint_path(robot)
+        jp = TASKS[t["task"]](robot).joint_path(robot)
         N = t["grid"]
         plan_casadi_jerk(jp, robot, grid=N)
         plan_toppra(jp, robot, grid=N)
