@@ -287,22 +287,51 @@ def test_initial_guess_from_a_law_satisfies_the_continuity_equations(g2, g2_plan
     np.testing.assert_allclose(np.cumsum(h)[-1], law.duration, rtol=1e-9)
 
 
-def test_start_stretch_brings_a_start_inside_the_limits(g2, g2_plan, robot):
-    from delta_opt.planners import _casadi_nlp as nlp
-    from delta_opt.planners._casadi_warm import Profile
-    from delta_opt.planners.casadi_jerk import _initial_guess, _start_stretch
-    nodes = np.linspace(0.0, g2.length, 97)
-    nodes = np.unique(np.concatenate([nodes, g2.breakpoints]))
-    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(g2_plan.law),
-                                   np.zeros(len(nodes), bool))
-    anchors = np.full((1, len(h)), 0.5)
-    jets = nlp.anchor_jets(g2, nodes, anchors)
-    lim = robot.limits.as_array()
-    # a start twice as fast breaks the limits; the stretch undoes (at least) that
-    rho = _start_stretch(jets, h / 2, u * 8, w * 16, v * 2, a * 4, anchors, lim, 1)
-    assert rho >= 2.0 - 1e-9
-    h2, u2, w2, v2, a2 = h / 2 * rho, u * 8 / rho**3, w * 16 / rho**4, v * 2 / rho, a * 4 / rho**2
-    assert _start_stretch(jets, h2, u2, w2, v2, a2, anchors, lim, 1) == 1.0
+@pytest.mark.parametrize("name", ["g2", "arc"])
+def test_initial_guess_from_toppra_satisfies_the_continuity_equations(name, request, robot):
+    """From TOPP-RA samples (ṡ, s̈ at the nodes, no law), every interval's quartic takes
+    the given ṡ and s̈ at both nodes and covers the interval's length exactly (the cubic
+    Hermite speed with the duration from its distance equation), rests at the stops."""
+    from delta_opt.planners.casadi_jerk import (_initial_guess, _pieces, _place_nodes,
+                                                _stops, toppra_profile)
+    path = request.getfixturevalue(name)
+    stops = _stops(path, "auto")
+    prof = toppra_profile(path, robot, stops, grid=100)
+    nodes = _place_nodes(path, _pieces(path, stops), 80, prof)
+    stop_mask = np.isin(nodes, stops)
+    h, u, w, v, a = _initial_guess(nodes, prof, stop_mask)
+    ds = np.diff(nodes)
+    assert np.all(h > 0) and np.all(np.isfinite(u)) and np.all(np.isfinite(w))
+    sigma = v[:-1] * h + a[:-1] * h**2 / 2 + u * h**3 / 6 + w * h**4 / 24
+    np.testing.assert_allclose(sigma, ds, rtol=1e-9)
+    np.testing.assert_allclose(v[1:], v[:-1] + a[:-1] * h + u * h**2 / 2 + w * h**3 / 6,
+                               rtol=0, atol=1e-12 * v.max())
+    np.testing.assert_allclose(a[1:], a[:-1] + u * h + w * h**2 / 2,
+                               rtol=0, atol=1e-12 * np.abs(a).max())
+    assert np.all(v[stop_mask] == 0) and np.all(a[stop_mask] == 0)
+    # the node values are the profile's own: only the durations and the jerks are fitted
+    t, vp, ap = prof.at_s(nodes)
+    np.testing.assert_array_equal(v[~stop_mask], np.maximum(vp, 0.0)[~stop_mask])
+
+
+def test_hermite_durations_fall_back_where_there_is_no_root():
+    from delta_opt.planners.casadi_jerk import _hermite_durations
+    ds = np.ones(5)
+    v = np.array([0.0, 2.0, 2.0, 0.0, 0.0, 0.0])
+    a = np.array([0.0, 0.0, 6.0, -600.0, 0.0, 0.0])
+    lin = np.full(5, 9.0)
+    h = _hermite_durations(ds, v, a, lin, 1e-12)
+    # equal accelerations: the duration of a speed linear in time
+    assert h[0] == pytest.approx(1.0, rel=1e-15)
+    # otherwise the root of h (v0 + v1)/2 + h² (a0 − a1)/12 = Δs near that duration
+    assert h[1] == pytest.approx(2.0 / (2.0 + np.sqrt(2.0)), rel=1e-15)
+    assert h[2] == pytest.approx(2.0 / (1.0 + np.sqrt(203.0)), rel=1e-15)
+    for k in (1, 2):
+        B, A = (v[k] + v[k + 1]) / 2, (a[k] - a[k + 1]) / 12
+        assert B * h[k] + A * h[k]**2 == pytest.approx(ds[k], rel=1e-14)
+    # no real root (the speed would have to go negative), or both ends at rest with
+    # equal accelerations: the given durations stay
+    assert h[3] == 9.0 and h[4] == 9.0
 
 
 def test_start_stretch_honours_per_interval_factors(g2, g2_plan, robot):

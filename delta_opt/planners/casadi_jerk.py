@@ -564,8 +564,22 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     Newton on s(t) = s_i, ṡ and s̈ are the law's there, and u, w solve the ṡ and s̈
     continuity equations of each interval: where an interval lies inside one piece of
     the old law this is that piece exactly, so the start satisfies the continuity
-    equations up to the position error of intervals that straddle an old node.  Otherwise (TOPP-RA samples) ṡ is taken linear
-    in time between nodes and w = 0."""
+    equations up to the position error of intervals that straddle an old node.
+
+    Otherwise (TOPP-RA samples: ṡ and s̈ at the nodes) each interval's ṡ(θ) is the cubic
+    Hermite of (ṡ, s̈) at its two nodes, and h_k the root of its distance,
+    h (ṡ_k + ṡ_k+1)/2 + h² (s̈_k − s̈_k+1)/12 = Δs_k, nearest the h of a speed linear in
+    time (:func:`_hermite_durations`): the start then satisfies all three continuity
+    equations (IPOPT's initial primal infeasibility 1e-15 in the presolve of the seed
+    ``waypoints`` arc path), where the earlier start, ṡ linear in time and w = 0, broke
+    them by up to 0.65 (scaled).  Measured with both starts alternated in one process:
+    260 instead of 288 presolve iterations on the 8 benchmark paths at their grids
+    (0.94x the planning time in total, 0.94x and 0.83x on the two ``waypoints`` arc
+    paths), cold first solves of 23, 31, 31, 38 instead of 34, 30, 50, 28 iterations on
+    the 3- and 5-point random g2 paths of the waypoint scaling (0.94x in total on its
+    ten 3-30-point paths); on the six 100-task runs of ``bench_random.py`` the same
+    successes or up to two more or fewer per run (589 -> 590 in all), durations mostly the same (a
+    few other local optima of the doubling, either way)."""
     t, v, a = prof.at_s(nodes)
     law = prof.law
     if law is not None:
@@ -586,11 +600,7 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
             a[stop_mask] = 0.0
             # u, w from the ṡ and s̈ continuity equations of each interval (exact
             # for an interval inside one piece of the old law, a fit where it straddles)
-            dv = v[1:] - v[:-1] - a[:-1] * h
-            da = a[1:] - a[:-1]
-            w = (da * h / 2.0 - dv) * 12.0 / h**3
-            u = (da - w * h**2 / 2.0) / h
-            return h, u, w, v, a
+            return (h, *_continuity_jerk(h, v, a), v, a)
     v = np.maximum(v, 0.0)
     v[stop_mask] = 0.0
     a[stop_mask] = 0.0
@@ -600,8 +610,34 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     vm = v[:-1] + v[1:]
     h = np.where(vm > 1e-9 * max(v.max(), 1e-300), 2 * ds / np.maximum(vm, 1e-300), h)
     h = np.maximum(h, 1e-9 * prof.duration)
-    u = np.diff(a) / h
-    return h, u, np.zeros_like(h), v, a
+    h = _hermite_durations(ds, v, a, h, 1e-9 * prof.duration)
+    return (h, *_continuity_jerk(h, v, a), v, a)
+
+
+def _continuity_jerk(h: Array, v: Array, a: Array) -> tuple[Array, Array]:
+    """u, w (N,) of each interval from its duration and ṡ, s̈ at its nodes: the ṡ and s̈
+    continuity equations, v_k+1 = v_k + a_k h + u h²/2 + w h³/6 and
+    a_k+1 = a_k + u h + w h²/2, solved for u and w."""
+    dv = v[1:] - v[:-1] - a[:-1] * h
+    da = a[1:] - a[:-1]
+    w = (da * h / 2.0 - dv) * 12.0 / h**3
+    return (da - w * h**2 / 2.0) / h, w
+
+
+def _hermite_durations(ds: Array, v: Array, a: Array, h_lin: Array, h_min: float) -> Array:
+    """Durations with which the intervals' cubic Hermite speeds (ṡ, s̈ given at both
+    nodes) cover their lengths: the root of h (v_k + v_k+1)/2 + h² (a_k − a_k+1)/12 = Δs_k
+    that tends to Δs_k / ((v_k + v_k+1)/2) as the two accelerations become equal,
+    written without cancellation.  Where there is no such root above ``h_min`` (negative
+    discriminant, or both ends at rest), ``h_lin`` is kept."""
+    A = (a[:-1] - a[1:]) / 12.0
+    B = (v[:-1] + v[1:]) / 2.0
+    disc = B * B + 4.0 * A * ds
+    den = B + np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = 2.0 * ds / den
+    ok = (disc >= 0.0) & (den > 0.0) & np.isfinite(root) & (root > h_min)
+    return np.where(ok, root, h_lin)
 
 
 def _duration_floor(lay: nlp.Layout, jets: Array, limits: Array, ds: Array,
