@@ -292,8 +292,13 @@ def test_initial_guess_from_toppra_satisfies_the_continuity_equations(name, requ
     """From TOPP-RA samples (ṡ, s̈ at the nodes, no law), every interval's quartic takes
     the given ṡ and s̈ at both nodes and covers the interval's length exactly (the cubic
     Hermite speed with the duration from its distance equation), rests at the stops."""
-    from delta_opt.planners.casadi_jerk import (_initial_guess, _pieces, _place_nodes,
-                                                _stops, toppra_profile)
+    from delta_opt.planners.casadi_jerk import (
+        _initial_guess,
+        _pieces,
+        _place_nodes,
+        _stops,
+        toppra_profile,
+    )
     path = request.getfixturevalue(name)
     stops = _stops(path, "auto")
     prof = toppra_profile(path, robot, stops, grid=100)
@@ -310,8 +315,9 @@ def test_initial_guess_from_toppra_satisfies_the_continuity_equations(name, requ
                                rtol=0, atol=1e-12 * np.abs(a).max())
     assert np.all(v[stop_mask] == 0) and np.all(a[stop_mask] == 0)
     # the node values are the profile's own: only the durations and the jerks are fitted
-    t, vp, ap = prof.at_s(nodes)
+    _, vp, ap = prof.at_s(nodes)
     np.testing.assert_array_equal(v[~stop_mask], np.maximum(vp, 0.0)[~stop_mask])
+    np.testing.assert_array_equal(a[~stop_mask], ap[~stop_mask])
 
 
 def test_hermite_durations_fall_back_where_there_is_no_root():
