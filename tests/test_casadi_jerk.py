@@ -9,6 +9,8 @@ upper bounds), bad input and solver failure, seeded random waypoint paths.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -482,6 +484,49 @@ def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
         results[0].info["finish_stretch"], rel=1e-12)
     monkeypatch.setattr(cj, "_FINISH_COST", 1e-9)        # too costly: no finish
     assert real(*head, r) is None
+
+
+def test_cold_solves_from_toppra_start_with_a_low_barrier(small, robot, monkeypatch):
+    """The presolve (and the doubling's first grid) starts from TOPP-RA with IPOPT's
+    μ_init = _TOPPRA_MU_INIT; a grid started from another grid's optimum does not."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners import casadi_jerk as cj
+    calls = []
+    real = nlp.get_solver
+
+    def record(N, m, options, *args, **kw):
+        calls.append((N, dict(options or {}), kw.get("warm", False) or kw.get("fallback", False)))
+        return real(N, m, options, *args, **kw)
+
+    monkeypatch.setattr(nlp, "get_solver", record)
+    traj = cj.plan_casadi_jerk(small, robot, grid=160)      # presolve on 40 intervals
+    assert traj.verify(robot).ok
+    cold = [(N, o) for N, o, other in calls if not other]
+    assert cold and cold[0][0] == 40
+    assert cold[0][1]["ipopt.mu_init"] == cj._TOPPRA_MU_INIT
+    assert all("ipopt.mu_init" not in o for N, o in cold if N == 160)
+    # a user's option still wins
+    calls.clear()
+    cj.plan_casadi_jerk(small, robot, grid=160, ipopt_options={"ipopt.mu_init": 0.1})
+    assert all(o["ipopt.mu_init"] == 0.1 for _, o, _ in calls)
+
+
+def test_warm_start_samples_are_shared_by_the_phases(arc, g2, robot):
+    """One phase: SMOOTH_SAMPLES samples; several: shared by their durations, each at
+    least SMOOTH_SAMPLES_MIN (the phases' own ends shared by neighbours)."""
+    from delta_opt.planners import _casadi_warm as W
+    from delta_opt.planners.casadi_jerk import _stops
+    one = W.toppra_profile(g2, robot, _stops(g2, "auto"), grid=100)
+    assert len(one.t) == W.SMOOTH_SAMPLES
+    stops = _stops(arc, "auto")
+    prof = W.toppra_profile(arc, robot, stops, grid=100)
+    P = len(stops) - 1
+    assert P > 1
+    assert len(prof.t) <= W.SMOOTH_SAMPLES + P * W.SMOOTH_SAMPLES_MIN
+    counts = [np.count_nonzero((prof.s > a) & (prof.s < b))
+              for a, b in itertools.pairwise(stops)]
+    assert min(counts) >= W.SMOOTH_SAMPLES_MIN - 2
+    assert np.all(np.diff(prof.t) > 0) and np.all(prof.v >= 0)
 
 
 def test_warm_start_speed_cap_follows_the_geometric_jerk(g2, robot):

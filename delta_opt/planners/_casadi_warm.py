@@ -275,20 +275,33 @@ def _slow_at_tight_spots(path: JointPath, limits: Array, t: Array, s: Array, v: 
     return tn, vn, np.gradient(vn, tn)
 
 
+#: samples of the smoothed warm start (t, s, ṡ, s̈), shared by the phases between stops in
+#: proportion to their TOPP-RA durations, at least SMOOTH_SAMPLES_MIN each.  (It was
+#: SMOOTH_SAMPLES per phase: 34 000 on the 17 phases of the ``waypoints`` arc paths, whose
+#: exact third-order jets in the tight-spot check took a third of the 0.11 s warm start.)
+SMOOTH_SAMPLES = 2000
+SMOOTH_SAMPLES_MIN = 100
+
+
 def toppra_profile(path: JointPath, robot: Any, stops: Array, grid: int) -> Profile:
     """Warm start: TOPP-RA on each phase between stops, averaged for jerk (see
     :func:`_smooth_phase`), slowed down uniformly where its velocity is too high (see
     :func:`slow_to_limits`)."""
     L = path.length
     limits = robot.limits.as_array()
-    ts, ss, vs, as_ = [], [], [], []
-    t_off = 0.0
+    phases = []
     for i in range(len(stops) - 1):
         s0, s1 = stops[i], stops[i + 1]
         n = max(8, round(grid * (s1 - s0) / L))
-        sub = SubPath(path, s0, s1)
-        sg, sd, js = _phase_speed(sub, robot.limits, limits, n)
-        tf, sf, v, a = _smooth_phase(sg + s0, sd, s0, js)
+        sg, sd, js = _phase_speed(SubPath(path, s0, s1), robot.limits, limits, n)
+        phases.append((s0, sg, sd, js, _timing(sg, sd)[1][-1]))
+    total = sum(p[4] for p in phases)
+    ts, ss, vs, as_ = [], [], [], []
+    t_off = 0.0
+    for i, (s0, sg, sd, js, duration) in enumerate(phases):
+        samples = (SMOOTH_SAMPLES if len(phases) == 1 else
+                   max(SMOOTH_SAMPLES_MIN, round(SMOOTH_SAMPLES * duration / total)))
+        tf, sf, v, a = _smooth_phase(sg + s0, sd, s0, js, samples)
         tf, v, a = _slow_at_tight_spots(path, limits, tf, sf, v, a, js)
         start = 0 if i == 0 else 1
         ts.append(tf[start:] + t_off)

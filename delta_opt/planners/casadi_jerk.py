@@ -182,6 +182,20 @@ _COLD_RHO = 1.25
 #: N/2, planning time on the random paths 13.9 s instead of 17.3 s, every duration the
 #: same to 1e-5 s
 _H_FLOOR = 0.5
+#: IPOPT's initial barrier parameter (monotone μ) for a cold solve from the TOPP-RA
+#: start (the presolve of an explicit grid, the first grid of the doubling), instead of
+#: its default 0.1.  That start satisfies the equality rows (:func:`_initial_guess`) and,
+#: stretched, the limits at the check points, so a large μ only pushes it towards the
+#: analytic centre first.  Measured with both values alternated in one process: on the 8
+#: benchmark paths at their grids 190 instead of 260 presolve iterations (0.94x the
+#: planning time in total, seed ``waypoints`` arc path 0.95x), at half their grids 120
+#: instead of 146 in the presolves and 181 instead of 237 in the first solves (0.88x);
+#: on the ten 3-30-point random g2 paths of the waypoint scaling 246 instead of 285
+#: presolve iterations, 1.00x the time (one 20-point path 1.09x, another optimum 0.05 %
+#: longer).  A cold solve from a stretched optimum (ρ > ``_COLD_RHO``) keeps 0.1: with
+#: 1e-4 for it too, 65 instead of 38 iterations on that 20-point path; 1e-3 for every
+#: cold solve ran one presolve to 950 iterations
+_TOPPRA_MU_INIT = 1e-4
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: a certify round ends with the optimum slowed down where it breaks a limit between
 #: check points (each phase between stops by its own uniform time stretch) instead of a
@@ -747,6 +761,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     lay = nlp.Layout(N=N, m=m)
     keep = _keep_rows(lay, rows, nodes, v0, jets)
     solver = None                  # the cold-start solver, built when first needed
+    # from TOPP-RA's start (consistent and, stretched, feasible) the barrier starts low
+    cold_opts = opts if prof.law is not None else {"ipopt.mu_init": _TOPPRA_MU_INIT, **opts}
     build_time = 0.0
     sel = nlp.row_order(lay, keep)
     left_out = keep.size - len(sel)
@@ -787,7 +803,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                                 "lbg": lbg[sel], "ubg": ubg[sel]}
         if lam is None and solver is None:
             tb = time.perf_counter()
-            solver, _, built = nlp.get_solver(N, m, opts, regularisation, keep=keep)
+            solver, _, built = nlp.get_solver(N, m, cold_opts, regularisation, keep=keep)
             build_time += time.perf_counter() - tb if built else 0.0
         slv = solver
         if lam is not None:
