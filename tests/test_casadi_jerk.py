@@ -488,7 +488,8 @@ def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
 
 def test_cold_solves_from_toppra_start_with_a_low_barrier(small, robot, monkeypatch):
     """The presolve (and the doubling's first grid) starts from TOPP-RA with IPOPT's
-    μ_init = _TOPPRA_MU_INIT; a grid started from another grid's optimum does not."""
+    μ_init = _TOPPRA_MU_INIT where that start needed a stretch ρ ≤ _TOPPRA_MU_RHO; a
+    grid started from another grid's optimum, or a start stretched more, does not."""
     from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners import casadi_jerk as cj
     calls = []
@@ -505,6 +506,12 @@ def test_cold_solves_from_toppra_start_with_a_low_barrier(small, robot, monkeypa
     assert cold and cold[0][0] == 40
     assert cold[0][1]["ipopt.mu_init"] == cj._TOPPRA_MU_INIT
     assert all("ipopt.mu_init" not in o for N, o in cold if N == 160)
+    # a start that needs a larger stretch keeps IPOPT's default
+    monkeypatch.setattr(cj, "_TOPPRA_MU_RHO", 0.5)   # no start qualifies (ρ ≥ 1)
+    calls.clear()
+    cj.plan_casadi_jerk(small, robot, grid=160)
+    assert all("ipopt.mu_init" not in o for _, o, _ in calls)
+    monkeypatch.setattr(cj, "_TOPPRA_MU_RHO", 1.25)
     # a user's option still wins
     calls.clear()
     cj.plan_casadi_jerk(small, robot, grid=160, ipopt_options={"ipopt.mu_init": 0.1})

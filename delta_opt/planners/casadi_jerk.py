@@ -182,20 +182,22 @@ _COLD_RHO = 1.25
 #: N/2, planning time on the random paths 13.9 s instead of 17.3 s, every duration the
 #: same to 1e-5 s
 _H_FLOOR = 0.5
-#: IPOPT's initial barrier parameter (monotone μ) for a cold solve from the TOPP-RA
-#: start (the presolve of an explicit grid, the first grid of the doubling), instead of
-#: its default 0.1.  That start satisfies the equality rows (:func:`_initial_guess`) and,
-#: stretched, the limits at the check points, so a large μ only pushes it towards the
-#: analytic centre first.  Measured with both values alternated in one process: on the 8
-#: benchmark paths at their grids 190 instead of 260 presolve iterations (0.94x the
-#: planning time in total, seed ``waypoints`` arc path 0.95x), at half their grids 120
-#: instead of 146 in the presolves and 181 instead of 237 in the first solves (0.88x);
-#: on the ten 3-30-point random g2 paths of the waypoint scaling 246 instead of 285
-#: presolve iterations, 1.00x the time (one 20-point path 1.09x, another optimum 0.05 %
-#: longer).  A cold solve from a stretched optimum (ρ > ``_COLD_RHO``) keeps 0.1: with
-#: 1e-4 for it too, 65 instead of 38 iterations on that 20-point path; 1e-3 for every
-#: cold solve ran one presolve to 950 iterations
+#: IPOPT's initial barrier parameter (monotone μ) for a cold solve from the TOPP-RA start
+#: (the presolve of an explicit grid, the first grid of the doubling) whose start
+#: stretch ρ was at most _TOPPRA_MU_RHO, instead of its default 0.1.  Such a start
+#: satisfies the equality rows (:func:`_initial_guess`) and, stretched a little, the
+#: limits at the check points, so a large μ only pushes it towards the analytic centre
+#: first.  Measured with both values alternated in one process, on the 8 benchmark paths
+#: at their grids: the four arc paths' presolves (ρ ≤ 1.25) 22, 22, 20, 18 instead of
+#: 26, 28, 25, 23 iterations (the g2 paths' start needs ρ > 1.25), 0.96-0.98x their
+#: planning time.  Without the bound on ρ (every TOPP-RA start) the presolves took 190
+#: instead of 260 iterations on the 8 paths, but on the random-limit tasks of
+#: ``bench_random.py``, whose TOPP-RA starts need ρ of 2-800, 3 of 14 irb360 tasks then
+#: failed to converge and the 100 tasks of each preset took 1.17-1.18x the time per
+#: task; a start far from the optimum (ρ > 1.25, also a stretched optimum of another
+#: grid: 65 instead of 38 iterations on a 20-point random path) keeps 0.1
 _TOPPRA_MU_INIT = 1e-4
+_TOPPRA_MU_RHO = 1.25
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: a certify round ends with the optimum slowed down where it breaks a limit between
 #: check points (each phase between stops by its own uniform time stretch) instead of a
@@ -757,12 +759,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         h0, u0, w0, v0, a0 = h0 * rho, u0 / rho**3, w0 / rho**4, v0 / rho, a0 / rho**2
     sc = np.array([h0.mean(), max(v0.max(), 1e-12), max(np.abs(a0).max(), 1e-12),
                    max(np.abs(u0).max(), 1e-12)])
+    # from TOPP-RA's start (consistent, and feasible once stretched) that needed little
+    # stretch, the barrier starts low
+    cold_opts = (opts if prof.law is not None or rho > _TOPPRA_MU_RHO
+                 else {"ipopt.mu_init": _TOPPRA_MU_INIT, **opts})
 
     lay = nlp.Layout(N=N, m=m)
     keep = _keep_rows(lay, rows, nodes, v0, jets)
     solver = None                  # the cold-start solver, built when first needed
-    # from TOPP-RA's start (consistent and, stretched, feasible) the barrier starts low
-    cold_opts = opts if prof.law is not None else {"ipopt.mu_init": _TOPPRA_MU_INIT, **opts}
     build_time = 0.0
     sel = nlp.row_order(lay, keep)
     left_out = keep.size - len(sel)
