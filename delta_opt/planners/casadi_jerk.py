@@ -74,7 +74,9 @@ path at N = 640: 40 instead of 119 IPOPT iterations, planning time 8.4 s → 2.7
 *Warm start.*  TOPP-RA (velocity and acceleration limits, each phase between stops
 rest to rest), made jerk-bounded by averaging ṡ(t) over a moving window (which keeps
 the distance and the rests; see :func:`._casadi_warm.slow_to_limits` for why it is not
-slowed down further).  From the optimum of another grid (the doubling, or the coarse
+slowed down further); on the grid, each interval's speed is the cubic Hermite of that
+profile's ṡ, s̈ at its two nodes, with the duration that covers its length, so the start
+satisfies the continuity equations (:func:`_initial_guess`).  From the optimum of another grid (the doubling, or the coarse
 presolve of an explicit grid) the start is that law at the new nodes, exact up to the
 intervals that straddle an old node (:func:`_initial_guess`), with the old multipliers
 carried over (:func:`_map_duals`) for IPOPT's warm start.  Every start is first slowed
@@ -590,8 +592,8 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     ``waypoints`` arc path), where the earlier start, ṡ linear in time and w = 0, broke
     them by up to 0.65 (scaled).  Measured with both starts alternated in one process:
     260 instead of 288 presolve iterations on the 8 benchmark paths at their grids
-    (0.94x the planning time in total, 0.94x and 0.83x on the two ``waypoints`` arc
-    paths), cold first solves of 23, 31, 31, 38 instead of 34, 30, 50, 28 iterations on
+    (0.94x the planning time in total, 0.92-0.94x and 0.82-0.84x on the two
+    ``waypoints`` arc paths), cold first solves of 23, 31, 31, 38 instead of 34, 30, 50, 28 iterations on
     the 3- and 5-point random g2 paths of the waypoint scaling (0.94x in total on its
     ten 3-30-point paths); on the six 100-task runs of ``bench_random.py`` the same
     successes or up to two more or fewer per run (589 -> 590 in all), durations mostly the same (a
@@ -622,7 +624,8 @@ def _initial_guess(nodes: Array, prof: Profile, stop_mask: Array) -> tuple[Array
     a[stop_mask] = 0.0
     h = np.diff(t)
     ds = np.diff(nodes)
-    # consistent durations: ṡ linear in time between nodes, where it is not at rest
+    # ṡ linear in time between nodes, where it is not at rest: the fallback of the
+    # Hermite durations (and the root they are the nearest to)
     vm = v[:-1] + v[1:]
     h = np.where(vm > 1e-9 * max(v.max(), 1e-300), 2 * ds / np.maximum(vm, 1e-300), h)
     h = np.maximum(h, 1e-9 * prof.duration)
