@@ -342,6 +342,24 @@ def test_hermite_durations_fall_back_where_there_is_no_root():
     assert h[3] == 9.0 and h[4] == 9.0
 
 
+def test_start_stretch_brings_a_start_inside_the_limits(g2, g2_plan, robot):
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import _initial_guess, _start_stretch
+    nodes = np.linspace(0.0, g2.length, 97)
+    nodes = np.unique(np.concatenate([nodes, g2.breakpoints]))
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(g2_plan.law),
+                                   np.zeros(len(nodes), bool))
+    anchors = np.full((1, len(h)), 0.5)
+    jets = nlp.anchor_jets(g2, nodes, anchors)
+    lim = robot.limits.as_array()
+    # a start twice as fast breaks the limits; the stretch undoes (at least) that
+    rho = _start_stretch(jets, h / 2, u * 8, w * 16, v * 2, a * 4, anchors, lim, 1)
+    assert rho >= 2.0 - 1e-9
+    h2, u2, w2, v2, a2 = h / 2 * rho, u * 8 / rho**3, w * 16 / rho**4, v * 2 / rho, a * 4 / rho**2
+    assert _start_stretch(jets, h2, u2, w2, v2, a2, anchors, lim, 1) == 1.0
+
+
 def test_start_stretch_honours_per_interval_factors(g2, g2_plan, robot):
     """With the certify loop's tightened factors the stretch fits the start under
     them: a factor f on the jerk rows of every interval needs ρ ≥ f^(−1/3) from a start
