@@ -191,7 +191,7 @@ _H_FLOOR = 0.5
 #: limits at the check points, so a large μ only pushes it towards the analytic centre
 #: first.  Measured with both values alternated in one process, on the 8 benchmark paths
 #: at their grids: the four arc paths' presolves (ρ ≤ 1.25) 22, 22, 20, 18 instead of
-#: 26, 28, 25, 23 iterations (the g2 paths' start needs ρ > 1.25), 0.96-0.98x their
+#: 26, 28, 25, 23 iterations (the g2 paths' start needs ρ > 1.25), 0.97-1.00x their
 #: planning time.  Without the bound on ρ (every TOPP-RA start) the presolves took 190
 #: instead of 260 iterations on the 8 paths, but on the random-limit tasks of
 #: ``bench_random.py``, whose TOPP-RA starts need ρ of 2-800, 3 of 14 irb360 tasks then
