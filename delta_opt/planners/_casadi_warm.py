@@ -154,11 +154,12 @@ def _window(acc: Array, jerk_scale: float) -> float:
 
 
 def _smooth_phase(s: Array, sd: Array, s0: float, jerk_scale: float,
-                  samples: int = 2000) -> tuple[Array, Array, Array, Array]:
+                  samples: int) -> tuple[Array, Array, Array, Array]:
     """A rest-to-rest velocity-and-acceleration profile made jerk-bounded by averaging
     ṡ(t) over a moving window of width w = 2·max|s̈|/J_s: the window keeps the distance
     (the area under ṡ) and the rest at both ends, bounds the acceleration by the
-    original's and the jerk by 2·max|s̈|/w = J_s."""
+    original's and the jerk by 2·max|s̈|/w = J_s.  ``samples``: the number of (t, s, ṡ,
+    s̈) samples returned (see ``SMOOTH_SAMPLES``)."""
     dt, t, acc = _timing(s, sd)
     w = max(_window(acc, jerk_scale), 1e-6 * t[-1])
     T = t[-1] + w
