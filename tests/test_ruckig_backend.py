@@ -310,9 +310,40 @@ def test_waypoint_states_leave_ruckig_room_below_the_velocity_limit():
     """Regression: a waypoint state 2e-5 below the edge |v| + a²/(2j) = v_max made
     Ruckig's segment overshoot the velocity limit by 0.05 % (irb360, random task 78)."""
     from delta_opt.planners import plan
-    from delta_opt.robot import DeltaRobot, Limits
+    from delta_opt.robot import DeltaRobot
     from delta_opt.tasks import random_waypoints
     robot = DeltaRobot.preset("irb360")
     pts = random_waypoints(robot, 3 + 78 % 8, seed=78, style="g2")
     traj = plan("ruckig", pts, robot, space="cartesian")
     assert traj.verify(robot).ok
+
+
+def test_exact_velocity_and_acceleration_peaks_from_the_phases():
+    """``_overshoot`` (largest |q̇|/V, |q̈|/A of a Ruckig trajectory, from its phases)
+    equals the peaks of a dense sampling, also where q̇ peaks inside a phase."""
+    from delta_opt.planners.ruckig_backend import _overshoot
+    rng = np.random.default_rng(7)
+    lim = SEED.limits
+    vm, am = np.asarray(lim.max_velocity), np.asarray(lim.max_acceleration)
+    for _ in range(5):
+        q0, q1 = rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.3, 0.3, 3)
+        v0, v1 = rng.uniform(-0.6, 0.6, 3) * vm, rng.uniform(-0.6, 0.6, 3) * vm
+        ref = _ruckig_reference(q0, q1, SEED, v0, np.zeros(3), v1, np.zeros(3))
+        traj = ruckig_state_to_state(q0, q1, lim, v0=v0, v1=v1)
+        t = np.linspace(0.0, traj.duration, 400_001)
+        pp = traj.ppoly
+        dense = max((np.abs(pp.derivative(1)(t)) / vm).max(),
+                    (np.abs(pp.derivative(2)(t)) / am).max())
+        assert _overshoot(ref, tuple(vm), tuple(am)) == pytest.approx(dense, rel=1e-7)
+
+
+def test_a_ruckig_segment_over_the_velocity_limit_is_not_used():
+    """Regression: on irb360 random task 14 (17 points) Ruckig's segment from
+    q̇_2 = −0.989 V, q̈_2 = −0.198 A reached 1.0039 V on joint 2 (no braking phase),
+    and the chain failed its verification; such segments now count as infeasible in
+    the waypoint search."""
+    robot = DeltaRobot.preset("irb360")
+    pts = random_waypoints(robot, 3 + 14 % 28, seed=14, style="g2")
+    traj = plan("ruckig", pts, robot, space="cartesian")
+    rep = traj.verify(robot)
+    assert rep.ok and rep.worst["velocity"] <= 1.0 + 1e-9

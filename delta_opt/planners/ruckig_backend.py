@@ -30,6 +30,7 @@ computed here from the phases (and verified on the result).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -77,6 +78,8 @@ class _Ruckig:
         self.inp.max_acceleration = list(limits.max_acceleration)
         self.inp.max_jerk = list(limits.max_jerk)
         self.traj = ruckig.Trajectory(3)
+        self.vmax = tuple(float(x) for x in limits.max_velocity)
+        self.amax = tuple(float(x) for x in limits.max_acceleration)
         self.calls = 0
 
     def solve(self, q0: Array, v0: Array, a0: Array, q1: Array, v1: Array, a1: Array,
@@ -195,6 +198,31 @@ def _extrema(rtraj: Any) -> tuple[Array, Array]:
             lo[j] = min(lo[j], float(pos.min()))
             hi[j] = max(hi[j], float(pos.max()))
     return lo, hi
+
+
+def _overshoot(rtraj: Any, vmax: Sequence[float], amax: Sequence[float]) -> float:
+    """Largest |q̇_j| / V_j and |q̈_j| / A_j of a Ruckig trajectory, exact from its phases
+    (q̈ is linear in each phase, q̇ quadratic with its extremum where q̈ = 0).
+
+    Ruckig keeps its limits to round-off except in rare cases: measured on irb360
+    random task 14 (17 points), a segment from q̇_2 = −0.989 V, q̈_2 = −0.198 A to
+    a state well inside the limits reached 1.0039 V on joint 2, with no braking
+    phase and joint 1 at exactly 1.0 V (the duration-setting joint)."""
+    worst = 0.0
+    for j, prof in enumerate(rtraj.profiles[0]):
+        if prof.brake.duration > 0:
+            ph = _phases(prof)
+            v = [x[3] for x in ph] + [prof.v[-1]]
+            a = [x[4] for x in ph] + [prof.a[-1]]
+            jk = [x[1] for x in ph]
+        else:                      # the states at the 7 phases' ends are Ruckig's own
+            v, a, jk = list(prof.v), list(prof.a), list(prof.j)
+        vj = max(max(v), -min(v))
+        for k in range(len(jk)):   # q̈ changes sign inside a phase: q̇ peaks there
+            if a[k] * a[k + 1] < 0.0:
+                vj = max(vj, abs(v[k] - 0.5 * a[k] * a[k] / jk[k]))
+        worst = max(worst, vj / vmax[j], max(max(a), -min(a)) / amax[j])
+    return float(worst)
 
 
 def _check_range(rtraj: Any, jr: tuple[float, float] | None, where: str) -> None:
@@ -415,6 +443,8 @@ class _Chain:
     def __init__(self, rk: _Ruckig, Q: Array, d1: Array, d2: Array, lim: Limits,
                  jr: tuple[float, float] | None) -> None:
         self.rk, self.Q, self.d1, self.d2, self.jr = rk, Q, d1, d2, jr
+        self.vmax = tuple(float(x) for x in lim.max_velocity)
+        self.amax = tuple(float(x) for x in lim.max_acceleration)
         self.vm = np.asarray(lim.max_velocity)
         self.am = np.asarray(lim.max_acceleration)
         self.jm = np.asarray(lim.max_jerk)
@@ -438,6 +468,8 @@ class _Chain:
             return math.inf
         rt, status = self.rk.solve(self.Q[k], s0[0], s0[1], self.Q[k + 1], s1[0], s1[1])
         if status != "Working" or _braking(rt):
+            return math.inf
+        if _overshoot(rt, self.vmax, self.amax) > 1.0 + VERIFY_RTOL:
             return math.inf
         if self.jr is not None:
             lo, hi = _extrema(rt)
@@ -529,6 +561,11 @@ def _chain(rk: _Ruckig, Q: Array, V_: Array, A: Array, jr: tuple[float, float] |
             raise SolverError(f"Ruckig failed on segment {k} (waypoint {k} → {k + 1})",
                               status=status if status != "Working" else "Braking")
         _check_range(rt, jr, f"segment {k} (waypoint {k} → {k + 1})")
+        over = _overshoot(rt, rk.vmax, rk.amax)
+        if over > 1.0 + VERIFY_RTOL:
+            raise SolverError(f"Ruckig's segment {k} (waypoint {k} → {k + 1}) exceeds a "
+                              f"velocity or acceleration limit by the ratio {over:.6f}",
+                              status="LimitExceeded")
         b, C = _pieces(rt)
         breaks.append(b[1:] + off)
         coeffs.append(C)
