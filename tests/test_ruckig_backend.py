@@ -335,6 +335,21 @@ def test_exact_velocity_and_acceleration_peaks_from_the_phases():
         dense = max((np.abs(pp.derivative(1)(t)) / vm).max(),
                     (np.abs(pp.derivative(2)(t)) / am).max())
         assert _overshoot(ref, tuple(vm), tuple(am)) == pytest.approx(dense, rel=1e-7)
+    # a start above the velocity limit: Ruckig brakes first, and the peak is the start
+    from scipy.interpolate import PPoly
+
+    from delta_opt.planners.ruckig_backend import _braking, _pieces
+    v0 = np.array([1.2, -0.5, 0.3]) * vm
+    ref = _ruckig_reference(np.zeros(3), np.full(3, 0.2), SEED, v0, np.zeros(3),
+                            np.zeros(3), np.zeros(3))
+    assert _braking(ref)
+    b, C = _pieces(ref)
+    pp = PPoly(C, b)
+    t = np.linspace(0.0, b[-1], 400_001)
+    dense = max((np.abs(pp.derivative(1)(t)) / vm).max(),
+                (np.abs(pp.derivative(2)(t)) / am).max())
+    assert _overshoot(ref, tuple(vm), tuple(am)) == pytest.approx(dense, rel=1e-7)
+    assert dense == pytest.approx(1.2, rel=1e-9)
 
 
 def test_a_ruckig_segment_over_the_velocity_limit_is_not_used():
