@@ -1,8 +1,10 @@
 """Robustness of every retiming planner on seeded ``random`` waypoint tasks (BENCHMARKS.md).
 
 For each seed k = 0 … N−1 and each preset: n = 3 + k mod (M − 2) random reachable waypoints
-(M = ``--max-points``, default 10; the scaling with size up to 30 points is measured by
-``bench_casadi_jerk.py`` and ``bench_toppra_ruckig.py``)
+(M = ``--max-points``, default 10; ``--max-points 30 --tasks 28`` gives one task of
+every size of BENCHMARKS.md's 3-30 points, ``results/random_long_<preset>.json``; the
+scaling of the planning time with size is measured by ``bench_casadi_jerk.py`` and
+``bench_toppra_ruckig.py``)
 (``delta_opt.tasks.random_waypoints``), blended with a 2 mm corner tolerance (``--style``:
 ``g2`` curvature-continuous blends, the default, or ``arc`` blends, where the jerk-limited
 planners must stop at every tangent point), then planned by TOPP-RA, Ruckig (through the
@@ -18,6 +20,7 @@ corner tolerance (10^U(-4, -2.7) m: 0.1-2 mm blends), seeded by the task.
     python benchmarks/bench_random.py --tasks 200          # writes results/random.json
     python benchmarks/bench_random.py --tasks 100 --style arc --out results/random_arc.json
     python benchmarks/bench_random.py --tasks 100 --random-limits --out results/random_limits.json
+    python benchmarks/bench_random.py --tasks 28 --max-points 30 --out results/random_long.json
 """
 
 from __future__ import annotations

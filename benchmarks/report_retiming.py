@@ -150,6 +150,9 @@ def robustness(tr: dict[str, Any] | None) -> list[str]:
     # the preset's geometry with random limits and 0.1-2 mm g2 blends (--random-limits)
     runs += [(f"{p} random limits", p, _load(f"random_limits_{p}.json"))
              for p in ("seed", "irb360")]
+    # 3-30 points (--max-points 30), the whole range of BENCHMARKS.md's random task
+    runs += [(f"{p} g2, 3–30 points", p, _load(f"random_long_{p}.json"))
+             for p in ("seed", "irb360")]
     runs = [r for r in runs if r[2] is not None]
     out = ["| planner | " + " | ".join(label for label, _, _ in runs)
            + " | verified violations | non-finite samples |",

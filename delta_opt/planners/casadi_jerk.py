@@ -200,6 +200,17 @@ _H_FLOOR = 0.5
 #: grid: 65 instead of 38 iterations on a 20-point random path) keeps 0.1
 _TOPPRA_MU_INIT = 1e-4
 _TOPPRA_MU_RHO = 1.25
+#: the largest grid of the doubling is at least this (2048 lets every start of the size
+#: ladder double at least five times; measured on random 10-point ``irb360`` paths: two
+#: of 100 still changed by 0.52-0.56 % at 768-896 intervals) ...
+_MAX_GRID = 2048
+#: ... and this many intervals per piece between breakpoints: the tight blends of long
+#: paths need as many intervals each as those of short ones.  Measured on the random
+#: g2 tasks of 3-30 points (``bench_random.py --max-points 30 --tasks 28``): with 2048
+#: at most, 7 of 28 (seed) and 12 of 28 (irb360) 15-30-point tasks still changed by
+#: 0.51-5.8 % per doubling at 1280-2048 intervals; with 128 per piece they converged
+#: at 2560-5120 intervals (52-119 per piece; 0.01-0.37 %)
+_MAX_PER_PIECE = 128
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: a certify round ends with the optimum slowed down where it breaks a limit between
 #: check points (each phase between stops by its own uniform time stretch) instead of a
@@ -231,7 +242,8 @@ class _RoundError(SolverError):
 
 @checked_options
 def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
-                     rtol: float = 0.005, initial_grid: int = 40, max_grid: int = 2048,
+                     rtol: float = 0.005, initial_grid: int = 40,
+                     max_grid: int | None = None,
                      check_points: int = 1,
                      stops: Literal["auto"] | Sequence[float] = "auto",
                      max_certify: int = 12, regularisation: float = 0.0,
@@ -251,10 +263,11 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     rtol : float
         Relative change of the duration between a grid and its double that counts as
         converged (0.5 % by default).
-    initial_grid, max_grid : int
-        First and largest grid of the doubling (2048 lets every start of the size
-        ladder double at least five times; measured on random 10-point ``irb360`` paths:
-        two of 100 still changed by 0.52-0.56 % at 768-896 intervals).
+    initial_grid : int
+        First grid of the doubling (at least 6 intervals per piece are used).
+    max_grid : int, optional
+        Largest grid of the doubling.  ``None``: 128 intervals per piece between
+        breakpoints, at least 2048 (:data:`_MAX_GRID`, :data:`_MAX_PER_PIECE`).
     check_points : int
         Interior anchors per interval where the limits are imposed in the NLP (the
         result is certified on the dense grid regardless).  1 was the fastest measured:
@@ -320,7 +333,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     if grid is not None:
         grid = _int_at_least(grid, "grid", 2)
     initial_grid = _int_at_least(initial_grid, "initial_grid", 2)
-    max_grid = _int_at_least(max_grid, "max_grid", initial_grid)
+    if max_grid is not None:
+        max_grid = _int_at_least(max_grid, "max_grid", initial_grid)
     check_points = _int_at_least(check_points, "check_points", 0)
     max_certify = _int_at_least(max_certify, "max_certify", 1)
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
@@ -339,6 +353,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
 
     pieces = _pieces(path, stop_s)
     curvature = _curvature_measure(path, pieces)    # one path, one measure for every grid
+    if max_grid is None:
+        max_grid = _default_max_grid(len(pieces) - 1, initial_grid)
     opts = dict(ipopt_options or {})
 
     grids = [grid] if grid is not None else []
@@ -434,6 +450,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     assert result is not None  # grids is never empty (internal invariant)
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged,
+            "max_grid": max_grid,
             "uncertified": uncertified, "resolved": resolved}
     result.info.update({"solve_time": time.perf_counter() - t_start,
                         "warm_start": warm_info, "convergence": conv})
@@ -474,6 +491,12 @@ def _grid_size(n: int) -> int:
         if f * 2**k >= n:
             return f * 2**k
     return 8 * 2**k   # unreachable
+
+
+def _default_max_grid(n_pieces: int, initial_grid: int) -> int:
+    """The largest grid of the doubling when none is given: _MAX_PER_PIECE intervals per
+    piece (a size of the ladder), at least _MAX_GRID and ``initial_grid``."""
+    return max(_MAX_GRID, initial_grid, _grid_size(_MAX_PER_PIECE * n_pieces))
 
 
 def _int_at_least(value: Any, name: str, lo: int) -> int:
