@@ -756,6 +756,40 @@ def test_a_stalled_certify_loop_moves_on_to_the_next_grid(small, robot, monkeypa
         cj.plan_casadi_jerk(small, robot, grid=16)
 
 
+def test_a_finer_grid_in_a_slower_optimum_is_solved_again_on_halved_intervals(
+        small, robot, monkeypatch):
+    """Where the finer grid of the doubling comes out slower than the coarser one by
+    rtol or more, it is solved again on the coarser grid's nodes with every interval
+    halved (started from that optimum exactly) and replaced when faster (``halved``).
+    Forced here with a poor node placement for the second grid: nearly all intervals
+    bunched at the start of the path."""
+    import delta_opt.planners.casadi_jerk as cj
+    real = cj._place_nodes
+    sizes = []
+
+    def bunched(path, pieces, N, *args, **kw):
+        sizes.append(N)
+        if len(sizes) == 2:
+            L = float(pieces[-1])
+            inner = [np.linspace(pieces[i], pieces[i + 1], 3)[1:]
+                     for i in range(1, len(pieces) - 1)]
+            first = np.linspace(0.0, float(pieces[1]), N - 2 * (len(pieces) - 2) + 1)
+            nodes = np.unique(np.concatenate([first] + inner + [[L]]))
+            assert len(nodes) == N + 1
+            return nodes
+        placed.append(real(path, pieces, N, *args, **kw))
+        return placed[-1]
+
+    placed: list[np.ndarray] = []
+    monkeypatch.setattr(cj, "_place_nodes", bunched)
+    traj = cj.plan_casadi_jerk(small, robot, initial_grid=40, max_grid=80)
+    conv = traj.info["convergence"]
+    assert conv["halved"] == [80]
+    assert conv["converged"] and traj.verify(robot).ok
+    # the returned grid is the first one's nodes with every interval halved
+    np.testing.assert_array_equal(np.asarray(traj.info["nodes"])[::2], placed[0])
+
+
 def test_solver_cache_drops_the_least_recently_used(monkeypatch):
     """The NLP cache keeps the solvers last used: a hit refreshes an entry, and the one
     dropped when full is the least recently used, not the oldest built."""
@@ -788,13 +822,18 @@ def test_stalled_doubling_resolves_the_coarser_grid_from_the_finer_optimum(
     faster, the coarser grid is solved again from the finer optimum and the two are
     compared in the same basin.  Here the first optimum on 80 intervals is replaced
     by a 2 % slower timing (a worse local optimum): without the re-solve the doubling
-    would not converge by 160."""
+    would not converge by 160.  (That 80-interval optimum is also slower than the one
+    on 40 intervals, which first makes the doubling solve 80 again on the halved 40
+    grid; that attempt is made to fail here, so that the stall is what is tested.)"""
     import delta_opt.planners.casadi_jerk as cj
     real = cj._solve_grid
-    calls: list[int] = []
+    calls: list[int | str] = []
 
     def solve(*args, **kwargs):
         N = args[5]
+        if kwargs.get("nodes") is not None:
+            calls.append(f"halved {N}")
+            raise SolverError("made to fail", status="test")
         calls.append(N)
         traj = real(*args, **kwargs)
         return _slowed(traj, 1.02) if calls.count(80) == 1 and N == 80 else traj
@@ -802,8 +841,9 @@ def test_stalled_doubling_resolves_the_coarser_grid_from_the_finer_optimum(
     monkeypatch.setattr(cj, "_solve_grid", solve)
     traj = plan_casadi_jerk(g2, robot, initial_grid=40, max_grid=160)
     c = traj.info["convergence"]
-    assert calls == [40, 80, 160, 80]
+    assert calls == [40, 80, "halved 80", 160, 80]
     assert c["converged"] and c["grids"] == [40, 80, 160] and c["resolved"] == [80]
+    assert c["halved"] == []
     assert c["relative_change"] < 0.005 and traj.info["grid"] == 160
     assert traj.verify(robot).ok
     # the re-solved coarse duration replaces the slowed one in the history

@@ -67,7 +67,13 @@ of the doubling on 768 and 1536 intervals and 0.059 s in a solve on 768 interval
 started from TOPP-RA), so the coarser grid is solved again, started from the finer
 optimum, and replaces its first solution when faster (``convergence["resolved"]``); the
 change then measures the discretisation alone (task 54 then converged at 1536
-intervals, 0.43 %, instead of ending at 1.13 %).  An explicit ``grid`` ≥ 160 is
+intervals, 0.43 %, instead of ending at 1.13 %).  Where instead the finer grid comes
+out slower by ``rtol`` or more, it is solved again on the coarser grid's nodes with
+every interval halved, whose start is the coarser optimum exactly (``halved``; the
+re-placed nodes' start breaks the limits where a new interval straddles an old node,
+and the stretch that fits it can send a cold solve to a slower optimum).  The doubling
+goes up to 128 intervals per piece (at least 2048): a tight blend needs as many
+intervals on a long path as on a short one.  An explicit ``grid`` ≥ 160 is
 warm-started from an (uncertified) solve on a 4x coarser grid (measured on the g2 Adept
 path at N = 640: 40 instead of 119 IPOPT iterations, planning time 8.4 s → 2.7 s).
 
@@ -293,8 +299,10 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``presolve_grid``, ``presolve_iterations``, ``presolve_fallback``: whether
         IPOPT had to be restarted with the fallback solver), ``convergence`` (grids,
         durations [s], relative change, converged, the ``uncertified`` grids of the
-        doubling whose certify loop stalled and which only warm-started the next, and the
-        ``resolved`` grids solved again from the next grid's optimum),
+        doubling whose certify loop stalled and which only warm-started the next, the
+        ``resolved`` grids solved again from the next grid's optimum, the ``halved``
+        grids solved again on the previous grid's nodes with every interval halved, and
+        ``max_grid``),
         ``certify_rounds``, ``relaxation_gap`` (the duration's excess over the
         first, relaxed solve of the returned grid, whose limits hold at the check points
         only: what certification cost, at most, against the fastest timing on that
@@ -368,6 +376,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     history: list[tuple[int, float]] = []
     uncertified: list[int] = []
     resolved: list[int] = []
+    halved: list[int] = []
     result: PathTrajectory | None = None
     prev: PathTrajectory | None = None
     converged = grid is not None
@@ -418,6 +427,30 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         if prev is not None:
             last_change = change
             change = abs(traj.duration - prev.duration) / traj.duration
+            if change >= rtol and traj.duration > prev.duration:
+                # the finer grid is slower: its start, the coarser optimum at re-placed
+                # nodes, breaks the limits where a new interval straddles an old node
+                # (a jerk jump inside an interval), the stretch that fits it makes a
+                # cold solve, and that can end in a slower optimum (measured on irb360
+                # random tasks 24 and 25, 27-28 points: ρ = 1.8 at 5120 intervals,
+                # 0.57 % and 1.1 % slower than at 2560).  Solved again on the coarser
+                # grid's nodes with every interval halved, the start is that optimum
+                # exactly; kept if faster
+                nested = np.sort(np.concatenate([
+                    prev.info["nodes"], 0.5 * (np.asarray(prev.info["nodes"][:-1])
+                                               + np.asarray(prev.info["nodes"][1:]))]))
+                try:
+                    again = _solve_grid(path, robot, limits, pieces, stop_s, n, prof,
+                                        check_points, opts, regularisation, max_certify,
+                                        duals=duals, curvature=curvature, rows=rows,
+                                        nodes=nested)
+                except SolverError:
+                    again = None
+                if again is not None and again.duration < traj.duration:
+                    halved.append(n)
+                    traj = again
+                    history[-1] = (n, traj.duration)
+                    change = abs(traj.duration - prev.duration) / traj.duration
             if (change >= rtol and traj.duration < prev.duration
                     and math.isfinite(last_change) and change >= 0.5 * last_change):
                 # the doubling stalls (the change fell by less than half) with the finer
@@ -451,7 +484,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     conv = {"grids": [g for g, _ in history], "durations": [d for _, d in history],
             "relative_change": change, "rtol": rtol, "converged": converged,
             "max_grid": max_grid,
-            "uncertified": uncertified, "resolved": resolved}
+            "uncertified": uncertified, "resolved": resolved, "halved": halved}
     result.info.update({"solve_time": time.perf_counter() - t_start,
                         "warm_start": warm_info, "convergence": conv})
     if not converged:
@@ -753,7 +786,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                 duals: tuple[Array, Array, Array] | None = None,
                 errors: Array | None = None,
                 curvature: tuple[Array, Array] | None = None,
-                rows: tuple[Array, Array] | None = None) -> PathTrajectory:
+                rows: tuple[Array, Array] | None = None,
+                nodes: Array | None = None) -> PathTrajectory:
     """One grid: place nodes (``errors``, ``curvature``: see :func:`_place_nodes`), solve,
     certify on the dense grid, tighten where violated and re-solve from the previous
     optimum, until certified (``certify=False``: the first optimum, uncertified, as a
@@ -766,8 +800,10 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
 
     ``rows`` = (nodes, closeness) of the optimum on another grid (``traj._rows``): the
     NLP then has only the limit rows that may become active (:func:`_keep_rows`); the
-    rows left out are checked at every optimum and put back where they are broken."""
-    nodes = _place_nodes(path, pieces, N, prof, errors, curvature)
+    rows left out are checked at every optimum and put back where they are broken.
+    ``nodes``: the grid's N + 1 nodes, instead of placing them."""
+    if nodes is None:
+        nodes = _place_nodes(path, pieces, N, prof, errors, curvature)
     stop_mask = np.isin(nodes, stops)   # exact: stops are pieces, placed verbatim
     h0, u0, w0, v0, a0 = _initial_guess(nodes, prof, stop_mask)
     ds = np.diff(nodes)
