@@ -214,8 +214,9 @@ _MAX_GRID = 2048
 #: paths need as many intervals each as those of short ones.  Measured on the random
 #: g2 tasks of 3-30 points (``bench_random.py --max-points 30 --tasks 28``): with 2048
 #: at most, 7 of 28 (seed) and 12 of 28 (irb360) 15-30-point tasks still changed by
-#: 0.51-5.8 % per doubling at 1280-2048 intervals; with 128 per piece they converged
-#: at 2560-5120 intervals (52-119 per piece; 0.01-0.37 %)
+#: 0.51-5.8 % per doubling at 1280-2048 intervals; with 128 per piece 17 of them
+#: converged, at 2560-6144 intervals (52-119 per piece; 0.01-0.37 %), and the other two
+#: with the halved re-solve of the doubling
 _MAX_PER_PIECE = 128
 _OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: a certify round ends with the optimum slowed down where it breaks a limit between
