@@ -443,8 +443,6 @@ class _Chain:
     def __init__(self, rk: _Ruckig, Q: Array, d1: Array, d2: Array, lim: Limits,
                  jr: tuple[float, float] | None) -> None:
         self.rk, self.Q, self.d1, self.d2, self.jr = rk, Q, d1, d2, jr
-        self.vmax = tuple(float(x) for x in lim.max_velocity)
-        self.amax = tuple(float(x) for x in lim.max_acceleration)
         self.vm = np.asarray(lim.max_velocity)
         self.am = np.asarray(lim.max_acceleration)
         self.jm = np.asarray(lim.max_jerk)
@@ -469,7 +467,7 @@ class _Chain:
         rt, status = self.rk.solve(self.Q[k], s0[0], s0[1], self.Q[k + 1], s1[0], s1[1])
         if status != "Working" or _braking(rt):
             return math.inf
-        if _overshoot(rt, self.vmax, self.amax) > 1.0 + VERIFY_RTOL:
+        if _overshoot(rt, self.rk.vmax, self.rk.amax) > 1.0 + VERIFY_RTOL:
             return math.inf
         if self.jr is not None:
             lo, hi = _extrema(rt)
