@@ -82,6 +82,63 @@ class VerifyReport:
 
 
 @dataclass
+class DensePeaks:
+    """What :meth:`Trajectory.verify` needs of its dense grid, without the samples.
+
+    Attributes
+    ----------
+    hi, lo : ndarray (orders + 1, 3)
+        Largest and smallest value of q and each evaluated derivative per joint over all
+        samples (the uniform grid and both sides of every breakpoint).
+    t_hi, t_lo : ndarray (orders + 1, 3)
+        A time [s] where each is reached.
+    inner : ndarray (m,)
+        The interior breakpoints [s].
+    left, centre, right : ndarray (orders + 1, m, 3)
+        The values ε before, at and ε after each of them.
+    ends : ndarray (orders + 1, 2, 3)
+        The values at t = 0 and t = T.
+    duration : float
+    samples : int
+        Number of evaluation times.
+    nonfinite : ndarray (orders + 1,)
+        Per order, whether some sample is NaN or infinite (the peaks are then not
+        meaningful: ``verify`` raises).
+    """
+
+    hi: Array
+    lo: Array
+    t_hi: Array
+    t_lo: Array
+    inner: Array
+    left: Array
+    centre: Array
+    right: Array
+    ends: Array
+    duration: float
+    samples: int
+    nonfinite: NDArray[np.bool_]
+
+    @property
+    def orders(self) -> int:
+        return len(self.hi) - 1
+
+    @classmethod
+    def from_samples(cls, t: Array, E: Array, n: int, m: int) -> DensePeaks:
+        """From the samples of :meth:`Trajectory._dense_jet` (``t`` = the uniform grid,
+        ``n`` points, then the ``m`` breakpoints, then ε before and after each)."""
+        # joint-major copy: a max over axis 0 of (samples, 3) is ~60x slower per element
+        # than over a contiguous row (measured: 0.39 ms vs 6 µs at 19 000 samples)
+        Et = np.ascontiguousarray(E.transpose(0, 2, 1))
+        hi, lo = Et.max(axis=2), Et.min(axis=2)         # a NaN reaches both
+        nonfinite = ~(np.isfinite(hi) & np.isfinite(lo)).all(axis=1)
+        return cls(hi=hi, lo=lo, t_hi=t[Et.argmax(axis=2)], t_lo=t[Et.argmin(axis=2)],
+                   inner=t[n:n + m], centre=E[:, n:n + m], left=E[:, n + m:n + 2 * m],
+                   right=E[:, n + 2 * m:n + 3 * m], ends=E[:, [0, n - 1]],
+                   duration=float(t[n - 1]), samples=len(t), nonfinite=nonfinite)
+
+
+@dataclass
 class SampledTrajectory:
     """A trajectory sampled at a fixed period (the servo rate).
 
@@ -197,6 +254,13 @@ class Trajectory(ABC):
         E = self._eval_all(t)
         return E if orders >= 3 else E[:orders + 1]
 
+    def _reduce_upto(self, t: Array, orders: int) -> tuple[Array, ...] | None:
+        """The peaks of :meth:`_eval_upto` at ``t`` without storing its samples, where a
+        compiled reduction covers the trajectory: ``(hi, lo, ihi, ilo, nonfinite)`` (see
+        ``delta_opt.paths._dense.reduce``); None (the default) lets
+        :meth:`_dense_peaks` evaluate and reduce in numpy."""
+        return None
+
     def dense_times(self, rate: float = 20_000.0) -> Array:
         """The verification grid: uniform at ``rate`` [Hz] plus both sides of every
         breakpoint."""
@@ -239,11 +303,46 @@ class Trajectory(ABC):
         E = np.concatenate([Eu, Eb[:, :, 1], Eb[:, :, 0], Eb[:, :, 2]], axis=1)
         return t, E, len(tu), m
 
+    def _dense_peaks(self, rate: float, orders: int = 3) -> DensePeaks:
+        """The verification grid of :meth:`_dense_jet` reduced to its peaks: where a
+        compiled reduction covers the trajectory (:meth:`_reduce_upto`) the uniform grid
+        is never stored, and only the few samples at the breakpoints and the ends are
+        (the same values as :meth:`_dense_jet`'s, evaluated by the same code)."""
+        tu, inner, eps = self._dense_parts(rate)
+        red = self._reduce_upto(tu, orders)
+        if red is None:
+            return DensePeaks.from_samples(*self._dense_jet(rate, orders))
+        hi, lo, ihi, ilo, nonfinite = red
+        T = self._duration
+        m = len(inner)
+        left, right = np.clip(inner - eps, 0.0, T), np.clip(inner + eps, 0.0, T)
+        tb = np.stack([left, inner, right], axis=1).ravel()
+        Eb = self._eval_upto(np.concatenate([tb, tu[[0, -1]]]), orders)
+        ends = Eb[:, 3 * m:]
+        Eb = Eb[:, :3 * m]
+        t_hi, t_lo = tu[ihi], tu[ilo]
+        Eb = Eb.reshape(len(Eb), m, 3, 3)
+        if m:
+            # the breakpoint samples join the peaks (a NaN among them reaches them), in
+            # the order of _dense_jet (centres, then left, then right sides): a tie is
+            # then found at the same time
+            tt = np.concatenate([inner, left, right])
+            bt = np.ascontiguousarray(np.concatenate(
+                [Eb[:, :, 1], Eb[:, :, 0], Eb[:, :, 2]], axis=1).transpose(0, 2, 1))
+            bhi, blo = bt.max(axis=2), bt.min(axis=2)
+            up, down = ~(bhi <= hi), ~(blo >= lo)
+            t_hi = np.where(up, tt[bt.argmax(axis=2)], t_hi)
+            t_lo = np.where(down, tt[bt.argmin(axis=2)], t_lo)
+            hi, lo = np.where(up, bhi, hi), np.where(down, blo, lo)
+        nonfinite = (nonfinite > 0) | ~(np.isfinite(hi) & np.isfinite(lo)).all(axis=1)
+        return DensePeaks(hi=hi, lo=lo, t_hi=t_hi, t_lo=t_lo, inner=inner,
+                          left=Eb[:, :, 0], centre=Eb[:, :, 1], right=Eb[:, :, 2], ends=ends,
+                          duration=T, samples=len(tu) + 3 * m, nonfinite=nonfinite)
+
     @staticmethod
-    def _jumps(E: Array, t: Array, n: int, m: int,
-               L: Array) -> dict[tuple[int, int], tuple[float, float]]:
+    def _jumps(D: DensePeaks, L: Array) -> dict[tuple[int, int], tuple[float, float]]:
         """Discontinuities of position, velocity or acceleration at the breakpoints,
-        from the samples of :meth:`_dense_jet`.
+        from the samples of :meth:`_dense_peaks`.
 
         A jump of derivative k−1 makes derivative k a Dirac: unbounded.  Returns
         ``{(k, joint): (jump size, time)}`` for k = 1 (velocity) … 3 (jerk).  Interior
@@ -254,27 +353,25 @@ class Trajectory(ABC):
         of the evaluation is orders of magnitude below it).
         """
         out: dict[tuple[int, int], tuple[float, float]] = {}
-        if t[n - 1] <= 0:
+        if D.duration <= 0:
             return out
-        inner = t[n:n + m]
-        left, right = E[:, n + m:n + 2 * m], E[:, n + 2 * m:n + 3 * m]
         scale = {1: np.full(3, JUMP_ATOL_POSITION), 2: JUMP_RTOL * np.broadcast_to(L[0], 3),
                  3: JUMP_RTOL * np.broadcast_to(L[1], 3)}
         for k in (1, 2, 3):
             lower = k - 1
-            if m:
-                d = np.abs(right[lower] - left[lower])
+            if len(D.inner):
+                d = np.abs(D.right[lower] - D.left[lower])
                 for j in range(3):
                     i = int(np.argmax(d[:, j]))
                     if d[i, j] > scale[k][j]:
-                        out[(k, j)] = (float(d[i, j]), float(inner[i]))
+                        out[(k, j)] = (float(d[i, j]), float(D.inner[i]))
             if lower >= 1:
-                for idx in (0, n - 1):
-                    if np.all(np.abs(E[1, idx]) <= JUMP_RTOL * L[0]):
-                        val = np.abs(E[lower, idx])
+                for idx, te in ((0, 0.0), (1, D.duration)):
+                    if np.all(np.abs(D.ends[1, idx]) <= JUMP_RTOL * L[0]):
+                        val = np.abs(D.ends[lower, idx])
                         for j in range(3):
                             if val[j] > scale[k][j] and (k, j) not in out:
-                                out[(k, j)] = (float(val[j]), float(t[idx]))
+                                out[(k, j)] = (float(val[j]), te)
         return out
 
     def verify(self, limits: "DeltaRobot | Limits", rate: float = 20_000.0,
@@ -298,8 +395,8 @@ class Trajectory(ABC):
 
     def _verify(self, limits: "DeltaRobot | Limits", rate: float,
                 joint_range: tuple[float, float] | None, orders: int = 3
-                ) -> tuple[VerifyReport, Array, Array, int, int, dict[tuple[int, int], tuple[float, float]], Array]:
-        """:meth:`verify` and its samples ``(report, t, E, n, m, jumps, L)`` for
+                ) -> tuple[VerifyReport, DensePeaks, dict[tuple[int, int], tuple[float, float]], Array]:
+        """:meth:`verify` and its dense grid's peaks ``(report, peaks, jumps, L)`` for
         subclasses that report more from the same evaluation.
 
         ``orders`` < 3 evaluates q … its ``orders``-th derivative only; a quantity of a
@@ -314,22 +411,19 @@ class Trajectory(ABC):
             jr, lim = joint_range, limits
         else:
             raise ValidationError("`limits` must be a DeltaRobot or a Limits")
-        t, E, n, m = self._dense_jet(rate, orders)
+        D = self._dense_peaks(rate, orders)
         L = lim.as_array()
         ratios: dict[str, list[float]] = {}
         violations = []
-        q_lo, q_hi = float(E[0].min()), float(E[0].max())    # a NaN reaches both
-        if not (math.isfinite(q_lo) and math.isfinite(q_hi)):
+        q_lo, q_hi = float(D.lo[0].min()), float(D.hi[0].max())
+        if D.nonfinite[0] or not (math.isfinite(q_lo) and math.isfinite(q_hi)):
             raise ValidationError("trajectory has a non-finite position")
-        jumps = self._jumps(E, t, n, m, L)
-        # joint-major copy: a max over axis 0 of (samples, 3) is ~60x slower per element
-        # than over a contiguous row (measured: 0.39 ms vs 6 µs at 19 000 samples)
-        Et = np.ascontiguousarray(E[1:].transpose(0, 2, 1))
+        jumps = self._jumps(D, L)
         for k, name in enumerate(QUANTITIES, start=1):
-            if k < len(E):
-                # max |x| = max(max x, −min x); a NaN or ±inf anywhere reaches the result
-                peak = np.maximum(Et[k - 1].max(axis=1), -Et[k - 1].min(axis=1))
-                if not np.all(np.isfinite(peak)):
+            if k <= D.orders:
+                # max |x| = max(max x, −min x)
+                peak = np.maximum(D.hi[k], -D.lo[k])
+                if D.nonfinite[k] or not np.all(np.isfinite(peak)):
                     raise ValidationError(f"trajectory has a non-finite {name}")
                 r = peak / L[k - 1]
             else:                           # not evaluated (``orders``): see above
@@ -342,7 +436,7 @@ class Trajectory(ABC):
                     violations.append(f"{name} of joint {j + 1} is unbounded: the "
                                       f"{_LOWER[k]} jumps by {size:.4g} at t = {tj:.4f} s")
                 elif r[j] > 1 + VERIFY_RTOL:
-                    tw = float(t[np.argmax(np.abs(Et[k - 1, j]))])
+                    tw = float(D.t_hi[k, j] if D.hi[k, j] >= -D.lo[k, j] else D.t_lo[k, j])
                     violations.append(f"{name} of joint {j + 1} is {r[j]:.4f} x its limit "
                                       f"at t = {tw:.4f} s")
             ratios[name] = r.tolist()
@@ -353,9 +447,9 @@ class Trajectory(ABC):
                 violations.append(f"joint range left by {math.degrees(-margin):.3f} deg")
         worst = {k: max(v) for k, v in ratios.items()}
         rep = VerifyReport(ratios=ratios, worst=worst, joint_margin=margin,
-                           ok=not violations, samples=len(t), rate=rate,
+                           ok=not violations, samples=D.samples, rate=rate,
                            violations=violations)
-        return rep, t, E, n, m, jumps, L
+        return rep, D, jumps, L
 
     # ---------------------------------------------------------------- export
     def to_csv(self, path: str | Path, dt: float = 1e-3, robot: "DeltaRobot | None" = None,

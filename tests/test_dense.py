@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from delta_opt import DeltaRobot
+from delta_opt.errors import ValidationError
 from delta_opt.paths import _dense
 from delta_opt.paths.base import PathTrajectory, PiecewiseTimeLaw
 from delta_opt.paths.blend import adept_path, waypoint_path
@@ -91,6 +92,68 @@ def test_verify_reports_are_those_of_numpy(trajectories, monkeypatch):
             assert rep.worst[q] == pytest.approx(ref.worst[q], rel=1e-12), (name, q)
         assert rep.joint_margin == pytest.approx(ref.joint_margin, rel=1e-12, abs=1e-15)
     assert _dense.status() == {"compiled": True, "fallback": None}
+
+
+def test_the_reduction_gives_the_peaks_of_the_samples(trajectories):
+    """``dense_reduce``: the largest and smallest value of every order and joint, and
+    where, exactly as numpy finds them in ``dense_eval``'s samples."""
+    for name, traj in trajectories.items():
+        t = traj.dense_times()
+        for orders in (1, 2, 3):
+            clip = traj._dense_clip()
+            E = _dense.evaluate(traj, t, orders, *clip)
+            hi, lo, ihi, ilo, nonfinite = _dense.reduce(traj, t, orders, *clip)
+            np.testing.assert_array_equal(hi, E.max(axis=1), err_msg=name)
+            np.testing.assert_array_equal(lo, E.min(axis=1), err_msg=name)
+            np.testing.assert_array_equal(ihi, E.argmax(axis=1), err_msg=name)
+            np.testing.assert_array_equal(ilo, E.argmin(axis=1), err_msg=name)
+            assert not nonfinite.any(), name
+
+
+def test_the_peaks_of_verify_are_those_of_all_its_samples(trajectories):
+    """Compiled, verify reduces the uniform grid without storing it and adds the samples
+    at the breakpoints and the ends: the same peaks, breakpoint values and sample count
+    as reducing all the samples of ``_dense_jet``."""
+    from delta_opt.trajectory import DensePeaks
+    for name, traj in trajectories.items():
+        for orders in (2, 3):
+            D = traj._dense_peaks(20_000.0, orders)
+            ref = DensePeaks.from_samples(*traj._dense_jet(20_000.0, orders))
+            for f in ("hi", "lo", "t_hi", "t_lo", "inner", "left", "centre", "right", "ends",
+                      "nonfinite"):
+                np.testing.assert_array_equal(getattr(D, f), getattr(ref, f),
+                                              err_msg=f"{name}: {f}")
+            assert (D.samples, D.duration) == (ref.samples, ref.duration), name
+    assert any(len(traj._dense_peaks(20_000.0).inner) for traj in trajectories.values())
+
+
+def test_a_violation_is_reported_where_numpy_finds_it(trajectories, monkeypatch):
+    """Against limits 10 % below each trajectory's peaks every message (ratio and time)
+    is the same compiled and in numpy."""
+    for name, traj in trajectories.items():
+        w = traj.verify(ROBOT).worst
+        f = [0.9 * w[q] if np.isfinite(w[q]) else 1.0 for q in ("velocity", "acceleration",
+                                                                 "jerk")]
+        tight = ROBOT.limits.scaled(*f)
+        rep = traj.verify(tight)
+        with monkeypatch.context() as m:
+            _numpy_only(m)
+            ref = traj.verify(tight)
+        assert not rep.ok and rep.violations == ref.violations, name
+
+
+def test_a_non_finite_sample_in_the_reduction_is_an_error(trajectories, monkeypatch):
+    """The reduction counts NaN samples (which its comparisons would skip): verify
+    raises the error naming the quantity, as numpy does."""
+    traj = trajectories["adept g2 / 3-4-5"]
+    tb, c0, c1, c2, c3, rows = _dense._pack_law(traj.law)
+    c1 = c1.copy()
+    c1[0, 0] = np.nan                       # the velocity's leading coefficient
+    monkeypatch.setattr(traj.law, "_dense_pack", (tb, c0, c1, c2, c3, rows))
+    *_, nonfinite = _dense.reduce(traj, traj.dense_times(), 2, *traj._dense_clip())
+    assert nonfinite[1] > 0 and nonfinite[0] == 0        # q̈ has q̇ in it too
+    with pytest.raises(ValidationError, match="non-finite velocity"):
+        traj.verify(ROBOT)
 
 
 def test_the_benchmark_verification_runs_compiled():

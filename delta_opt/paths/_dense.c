@@ -225,6 +225,61 @@ static int ik_jet(const double *geo, const double *P, int K, double *Q) {
     return 0;
 }
 
+/* One trajectory: the time law, the path and the robot (the arguments of dense_eval). */
+typedef struct {
+    long nb;
+    const double *tb;
+    const double *lc[4];
+    const long *lr;
+    const double *slo, *shi;
+    int carry;
+    double plen;
+    long nseg;
+    const double *off, *slen;
+    const long *stype, *spar;
+    const double *par, *geo;
+    int orders;
+} Traj;
+
+/* q and its first `orders` time derivatives at time ti: e[k][joint]; the hints are the
+ * law piece, the path segment and the blend's table entry of the previous sample.
+ * Returns 1 where the point is out of reach or singular. */
+static int sample(const Traj *T, double ti, long *hj, long *hk, long *hb, double e[4][3]) {
+    long npc = T->nb - 1;
+    int orders = T->orders;
+    long j = find_from(T->tb, T->nb, ti, npc - 1, hj);
+    double tau = ti - T->tb[j];
+    double s_law = ppoly(T->lc[0], T->lr[0], npc, j, tau);
+    double sd = ppoly(T->lc[1], T->lr[1], npc, j, tau);
+    double sdd = orders >= 2 ? ppoly(T->lc[2], T->lr[2], npc, j, tau) : 0.0;
+    double sddd = orders >= 3 ? ppoly(T->lc[3], T->lr[3], npc, j, tau) : 0.0;
+    double s = clip(s_law, T->slo[j], T->shi[j]);
+    long k = find_from(T->off, T->nseg + 1, s, T->nseg - 1, hk);
+    double us = clip(s - T->off[k], 0.0, T->slen[k]);
+    double P[12], Q[12];
+    segment((int)T->stype[k], T->par + T->spar[k], us, orders, P, hb);
+    if (ik_jet(T->geo, P, orders, Q)) return 1;
+    double ds = T->carry ? clip(s_law, 0.0, T->plen) - s : 0.0;
+    for (int q = 0; q < 3; q++) {
+        e[0][q] = T->carry ? Q[q] + Q[3 + q] * ds : Q[q];
+        e[1][q] = Q[3 + q] * sd;
+    }
+    if (orders >= 2)
+        for (int q = 0; q < 3; q++) e[2][q] = Q[6 + q] * (sd * sd) + Q[3 + q] * sdd;
+    if (orders >= 3)
+        for (int q = 0; q < 3; q++)
+            e[3][q] = Q[9 + q] * pow(sd, 3) + 3.0 * Q[6 + q] * sd * sdd + Q[3 + q] * sddd;
+    return 0;
+}
+
+#define TRAJ_ARGS long nb, const double *tb, \
+    const double *lc0, const double *lc1, const double *lc2, const double *lc3, \
+    const long *lr, const double *slo, const double *shi, int carry, \
+    double plen, long nseg, const double *off, const double *slen, const long *stype, \
+    const long *spar, const double *par, const double *geo, int orders
+#define TRAJ_INIT {nb, tb, {lc0, lc1, lc2, lc3}, lr, slo, shi, carry, plen, nseg, off, slen, \
+    stype, spar, par, geo, orders}
+
 /* E[k, i, :] (k = 0..orders) at the times t[0..n-1].
  * law: nb breaks tb; lc[k] = coefficients of the k-th derivative's PPoly (lr[k] rows,
  *      nb - 1 columns), k = 0..3.
@@ -232,43 +287,55 @@ static int ik_jet(const double *geo, const double *P, int K, double *Q) {
  * carry: the position is carried back to clip(s(t), 0, plen) to first order.
  * path: nseg segments from offsets off[0..nseg], lengths slen, types stype, parameters
  *       par + spar[k]. */
-long dense_eval(long n, const double *t, long nb, const double *tb,
-                const double *lc0, const double *lc1, const double *lc2, const double *lc3,
-                const long *lr, const double *slo, const double *shi, int carry,
-                double plen, long nseg, const double *off, const double *slen, const long *stype,
-                const long *spar, const double *par, const double *geo, int orders,
-                double *E) {
-    const double *lc[4] = {lc0, lc1, lc2, lc3};
-    long npc = nb - 1, hj = 0, hk = 0, hb = 0;
+long dense_eval(long n, const double *t, TRAJ_ARGS, double *E) {
+    const Traj T = TRAJ_INIT;
+    long hj = 0, hk = 0, hb = 0;
+    double e[4][3];
     for (long i = 0; i < n; i++) {
-        double ti = t[i];
-        long j = find_from(tb, nb, ti, npc - 1, &hj);
-        double tau = ti - tb[j];
-        double s_law = ppoly(lc[0], lr[0], npc, j, tau);
-        double sd = ppoly(lc[1], lr[1], npc, j, tau);
-        double sdd = orders >= 2 ? ppoly(lc[2], lr[2], npc, j, tau) : 0.0;
-        double sddd = orders >= 3 ? ppoly(lc[3], lr[3], npc, j, tau) : 0.0;
-        double s = clip(s_law, slo[j], shi[j]);
-        long k = find_from(off, nseg + 1, s, nseg - 1, &hk);
-        double us = clip(s - off[k], 0.0, slen[k]);
-        double P[12], Q[12];
-        segment((int)stype[k], par + spar[k], us, orders, P, &hb);
-        if (ik_jet(geo, P, orders, Q)) return -(1 + i);
-        double *e0 = E + 3 * i, *e1 = E + 3 * (n + i);
-        double ds = carry ? clip(s_law, 0.0, plen) - s : 0.0;
+        if (sample(&T, t[i], &hj, &hk, &hb, e)) return -(1 + i);
+        for (int k = 0; k <= orders; k++)
+            for (int q = 0; q < 3; q++) E[3 * (k * n + i) + q] = e[k][q];
+    }
+    return 0;
+}
+
+/* The peaks of dense_eval's E without storing it: for k = 0..orders and each joint the
+ * largest and smallest value, hi[3k + q] and lo[3k + q], and the first sample index where
+ * each is reached, ihi and ilo (numpy's argmax / argmin).  nonfinite[k] counts the
+ * samples of order k with a NaN or infinite value (the peaks then skip them).  Returns
+ * what dense_eval returns. */
+long dense_reduce(long n, const double *t, TRAJ_ARGS, double *hi, double *lo, long *ihi,
+                  long *ilo, long *nonfinite) {
+    const Traj T = TRAJ_INIT;
+    long hj = 0, hk = 0, hb = 0;
+    double e[4][3];
+    for (int k = 0; k <= orders; k++) {
+        nonfinite[k] = 0;
         for (int q = 0; q < 3; q++) {
-            e0[q] = carry ? Q[q] + Q[3 + q] * ds : Q[q];
-            e1[q] = Q[3 + q] * sd;
+            hi[3 * k + q] = -INFINITY;
+            lo[3 * k + q] = INFINITY;
+            ihi[3 * k + q] = ilo[3 * k + q] = 0;
         }
-        if (orders >= 2) {
-            double *e2 = E + 3 * (2 * n + i);
-            for (int q = 0; q < 3; q++) e2[q] = Q[6 + q] * (sd * sd) + Q[3 + q] * sdd;
-        }
-        if (orders >= 3) {
-            double *e3 = E + 3 * (3 * n + i);
-            for (int q = 0; q < 3; q++)
-                e3[q] = Q[9 + q] * pow(sd, 3) + 3.0 * Q[6 + q] * sd * sdd + Q[3 + q] * sddd;
-        }
+    }
+    for (long i = 0; i < n; i++) {
+        if (sample(&T, t[i], &hj, &hk, &hb, e)) return -(1 + i);
+        for (int k = 0; k <= orders; k++)
+            for (int q = 0; q < 3; q++) {
+                double v = e[k][q];
+                long c = 3 * k + q;
+                if (!isfinite(v)) {
+                    nonfinite[k]++;
+                    continue;
+                }
+                if (v > hi[c]) {
+                    hi[c] = v;
+                    ihi[c] = i;
+                }
+                if (v < lo[c]) {
+                    lo[c] = v;
+                    ilo[c] = i;
+                }
+            }
     }
     return 0;
 }

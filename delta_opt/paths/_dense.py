@@ -68,9 +68,12 @@ def _library() -> Any:
         lib = ctypes.CDLL(str(_compiled.library(_SOURCE.read_text(), "dense")))
         f = lib.dense_eval
         f.restype = ctypes.c_long
-        f.argtypes = [ctypes.c_long, _D, ctypes.c_long, _D, _D, _D, _D, _D, _L, _D, _D,
-                      ctypes.c_int, ctypes.c_double, ctypes.c_long, _D, _D, _L, _L, _D, _D,
-                      ctypes.c_int, _D]
+        traj = [ctypes.c_long, _D, _D, _D, _D, _D, _L, _D, _D, ctypes.c_int,
+                ctypes.c_double, ctypes.c_long, _D, _D, _L, _L, _D, _D, ctypes.c_int]
+        f.argtypes = [ctypes.c_long, _D, *traj, _D]
+        g = lib.dense_reduce
+        g.restype = ctypes.c_long
+        g.argtypes = [ctypes.c_long, _D, *traj, _D, _D, _L, _L, _L]
         lib.set_gauss.restype = None
         lib.set_gauss.argtypes = [_D, _D]
         x = np.ascontiguousarray(_GL_NODES, dtype=float)
@@ -151,14 +154,11 @@ def _pack_law(law: PiecewiseTimeLaw) -> tuple[Array, ...]:
     return cached  # type: ignore[no-any-return]
 
 
-def evaluate(traj: PathTrajectory, t: Array, orders: int,
-             bounds: tuple[Array, Array] | None, carry: bool) -> Array | None:
-    """q … its ``orders``-th time derivative at ``t`` (orders + 1, len(t), 3), or None
-    where the kernel does not cover the trajectory (numpy then evaluates it).
-
-    ``bounds`` = (lo, hi): the path parameter of law piece j is clipped to
-    [lo[j], hi[j]] (None: [0, length]); ``carry``: the position is carried back from
-    the clipped parameter to the law's to first order (:class:`ToppraTrajectory`)."""
+def _arguments(traj: PathTrajectory, orders: int, bounds: tuple[Array, Array] | None,
+               carry: bool) -> tuple[Any, list[Any], list[Array]] | None:
+    """The kernel and the trajectory's arguments of ``dense_eval`` / ``dense_reduce``
+    after the times (with the arrays they point into, kept alive by the caller), or
+    None where the kernel does not cover the trajectory."""
     jp, law = traj.path, traj.law
     if (type(jp) is not CartesianJointPath or type(law) is not PiecewiseTimeLaw
             or orders not in (1, 2, 3)):        # the kernel writes q̇ at least
@@ -171,17 +171,52 @@ def evaluate(traj: PathTrajectory, t: Array, orders: int,
         return None
     tb, c0, c1, c2, c3, rows = _pack_law(law)
     K = len(tb) - 1
-    L = float(jp.length)
     if bounds is None:
-        lo, hi = np.zeros(K), np.full(K, L)
+        lo, hi = np.zeros(K), np.full(K, float(jp.length))
     else:
         lo, hi = (np.ascontiguousarray(b, dtype=float) for b in bounds)
-    ta = np.ascontiguousarray(t, dtype=float)
-    n = len(ta)
-    E = np.empty((orders + 1, n, 3))
     off, slen, stype, spar, par, geo = path
-    rc = lib.dense_eval(n, _ptr(ta), len(tb), _ptr(tb), _ptr(c0), _ptr(c1), _ptr(c2),
-                        _ptr(c3), _ptr(rows), _ptr(lo), _ptr(hi), int(carry), L,
-                        len(slen), _ptr(off), _ptr(slen), _ptr(stype), _ptr(spar), _ptr(par),
-                        _ptr(geo), int(orders), E.ctypes.data_as(_D))
+    keep = [tb, c0, c1, c2, c3, rows, lo, hi, *path]
+    args = [len(tb), _ptr(tb), _ptr(c0), _ptr(c1), _ptr(c2), _ptr(c3), _ptr(rows),
+            _ptr(lo), _ptr(hi), int(carry), float(jp.length), len(slen), _ptr(off),
+            _ptr(slen), _ptr(stype), _ptr(spar), _ptr(par), _ptr(geo), int(orders)]
+    return lib, args, keep
+
+
+def evaluate(traj: PathTrajectory, t: Array, orders: int,
+             bounds: tuple[Array, Array] | None, carry: bool) -> Array | None:
+    """q … its ``orders``-th time derivative at ``t`` (orders + 1, len(t), 3), or None
+    where the kernel does not cover the trajectory (numpy then evaluates it).
+
+    ``bounds`` = (lo, hi): the path parameter of law piece j is clipped to
+    [lo[j], hi[j]] (None: [0, length]); ``carry``: the position is carried back from
+    the clipped parameter to the law's to first order (:class:`ToppraTrajectory`)."""
+    a = _arguments(traj, orders, bounds, carry)
+    if a is None:
+        return None
+    lib, args, _keep = a
+    ta = np.ascontiguousarray(t, dtype=float)
+    E = np.empty((orders + 1, len(ta), 3))
+    rc = lib.dense_eval(len(ta), _ptr(ta), *args, E.ctypes.data_as(_D))
     return E if rc == 0 else None
+
+
+def reduce(traj: PathTrajectory, t: Array, orders: int, bounds: tuple[Array, Array] | None,
+           carry: bool) -> tuple[Array, Array, Array, Array, Array] | None:
+    """The peaks of :func:`evaluate`'s result without storing it (a verification grid
+    of 20 000 samples is 1.4 MB per call, and its allocation, first touched page by
+    page, cost more than the evaluation on this machine): ``(hi, lo, ihi, ilo,
+    nonfinite)``, the largest and smallest value of every order and joint (orders + 1,
+    3), the first index where each is reached, and per order the number of non-finite
+    values (which the peaks skip).  None where :func:`evaluate` gives None."""
+    a = _arguments(traj, orders, bounds, carry)
+    if a is None:
+        return None
+    lib, args, _keep = a
+    ta = np.ascontiguousarray(t, dtype=float)
+    hi, lo = np.empty((orders + 1, 3)), np.empty((orders + 1, 3))
+    ihi, ilo = np.empty((orders + 1, 3), dtype=_LONG), np.empty((orders + 1, 3), dtype=_LONG)
+    nonfinite = np.empty(orders + 1, dtype=_LONG)
+    rc = lib.dense_reduce(len(ta), _ptr(ta), *args, _ptr(hi), _ptr(lo), _ptr(ihi), _ptr(ilo),
+                          _ptr(nonfinite))
+    return (hi, lo, ihi, ilo, nonfinite) if rc == 0 else None

@@ -389,6 +389,15 @@ class PathTrajectory(Trajectory):
             E[k] = self._compose(Q, (sd, sdd, None), k)
         return E
 
+    def _reduce_upto(self, t: Array, orders: int) -> tuple[Array, ...] | None:
+        """The peaks of :meth:`_eval_upto` without its samples, compiled where
+        :mod:`._dense` covers the path and the law (see ``_dense.reduce``), else None."""
+        clip = self._dense_clip()
+        if clip is None:
+            return None
+        from . import _dense
+        return _dense.reduce(self, t, orders, *clip)
+
     def _position(self, Q: Array, t: Array, s: Array) -> Array:
         """q(t) from the jets Q taken at ``s`` = ``self._s(t)`` (Q[0]; overridden where
         ``_s`` moves s off the law's, e.g. one-sided at grid points)."""

@@ -501,19 +501,19 @@ class ToppraTrajectory(PathTrajectory):
         ----------
         limits : DeltaRobot or Limits
         """
-        _, _, E, _, _, _, Lim = self._verify(limits, rate, None)     # all four orders
-        return float((np.abs(E[3]).max(axis=0) / Lim[2]).max())
+        _, D, _, Lim = self._verify(limits, rate, None)     # all four orders
+        return float((np.maximum(D.hi[3], -D.lo[3]) / Lim[2]).max())
 
     def verify(self, limits: Any, rate: float = 20_000.0,
                joint_range: tuple[float, float] | None = None) -> VerifyReport:
-        rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range, orders=2)
+        rep, D, jumps, Lim = self._verify(limits, rate, joint_range, orders=2)
         if any((3, j) not in jumps for j in range(3)):
             # a joint whose q̈ does not jump has a finite jerk: evaluate it
-            rep, t, E, n, m, jumps, Lim = self._verify(limits, rate, joint_range)
-        if m:
-            d = np.abs(E[2, n + 2 * m:n + 3 * m] - E[2, n + m:n + 2 * m]).max(axis=1)
+            rep, D, jumps, Lim = self._verify(limits, rate, joint_range)
+        if len(D.inner):
+            d = np.abs(D.right[2] - D.left[2]).max(axis=1)
             i = int(np.argmax(d))
-            jump, tj = float(d[i]), float(t[n + i])
+            jump, tj = float(d[i]), float(D.inner[i])
         else:
             jump, tj = 0.0, 0.0
         self.acceleration_jump = jump
