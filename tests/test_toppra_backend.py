@@ -329,3 +329,50 @@ def test_sd_cap_bounds_the_path_speed_and_is_validated():
     for bad in (cap[:-1], np.zeros(len(gp))):
         with pytest.raises(ValidationError, match="sd_cap"):
             solve_toppra_grid(jp, SEED.limits, gp, sd_cap=bad)
+
+
+# ------------------------------------------------------------ collapse of ṡ at blends
+def _grid(sd, stops=()):
+    from delta_opt.planners.toppra_backend import ToppraGrid
+    s = np.arange(len(sd), dtype=float)
+    sd = np.asarray(sd, dtype=float)
+    x = sd**2
+    return ToppraGrid(s=s, sd=sd, sdd=np.diff(x) / 2.0, status="Ok", solve_time=0.0,
+                      meta={"stops": np.asarray(stops, dtype=int)})
+
+
+def test_a_collapse_of_the_path_speed_is_found():
+    """ṡ² far below both neighbours (a V one grid point deep) marks its two intervals;
+    next to an end at rest, a creeping end interval (|s̈| ≪ its neighbour's) marks
+    both; a corner stop and an even deceleration to rest do not count."""
+    from delta_opt.planners.toppra_backend import _collapsed_intervals
+    smooth = [0.0, 1.0, 2.0, 2.5, 2.5, 2.0, 1.0, 0.0]
+    assert len(_collapsed_intervals(_grid(smooth))) == 0
+    v = [0.0, 1.0, 2.0, 0.1, 2.0, 2.0, 1.0, 0.0]
+    np.testing.assert_array_equal(_collapsed_intervals(_grid(v)), [2, 3])
+    assert len(_collapsed_intervals(_grid(v, stops=[3]))) == 0
+    # the last interior point: 1.2e-8 after 0.72 (an 18 m/s² deceleration), then
+    # 1e-8 / 2 of deceleration over the last interval
+    creep = [0.0, 1.0, 2.0, 2.0, 0.85, 1e-4, 0.0]
+    np.testing.assert_array_equal(_collapsed_intervals(_grid(creep)), [4, 5])
+    assert len(_collapsed_intervals(_grid(creep, stops=[5]))) == 0
+    start = [0.0, 1e-4, 0.85, 2.0, 2.0, 1.0, 0.0]          # the same at the start
+    np.testing.assert_array_equal(_collapsed_intervals(_grid(start)), [0, 1])
+
+
+def test_tight_blends_on_a_long_path_do_not_stop_the_motion():
+    """irb360 random task 24 of the long runs (27 points, 2 cm g2 blends over a 16 m
+    path): on the 200-interval grid a blend got one interval, toppra's largest ṡ at its
+    start left ṡ ≈ 1e-4 at its end, and the wrapper returned 4.36 s after 31.6 s (a
+    1947 s intermediate motion verified at 20 kHz).  Now the collapse is refined:
+    verified, no interior ṡ below 5 % of the median, faster than raw toppra's on a grid
+    four times finer (2.92 s, which overshoots the limits) plus 2 %."""
+    pts = random_waypoints(IRB, 27, seed=24, style="g2")
+    jp = waypoint_path(pts, 0.002, "g2").joint_path(IRB)
+    traj = plan_toppra(jp, IRB)
+    assert traj.info["verified_va"]
+    sd = traj.info["grid"]["sd"]
+    assert sd[1:-1].min() > 0.05 * np.median(sd)
+    assert traj.duration < 1.02 * raw_toppra(jp, IRB, grid=800).duration
+    assert any(h.get("collapsed", 0) for h in traj.info["history"])
+    assert traj.info["solve_time"] < 10.0

@@ -359,7 +359,7 @@ def solve_toppra_grid(path: JointPath, limits: Limits, gridpoints: ArrayLike, *,
     sdd = (x[1:] - x[:-1]) / (2.0 * np.diff(gp))
     return ToppraGrid(s=gp, sd=sd, sdd=sdd, status=status, solve_time=sw.elapsed,
                       meta={"interval_samples": interval_samples, "limit_scale": limit_scale,
-                            "jets": cons.jets})
+                            "jets": cons.jets, "stops": cons.stops})
 
 
 # --------------------------------------------------------------------- time law
@@ -573,6 +573,45 @@ def _split(grid: Array, intervals: Array, parts: int | Array = 2) -> Array:
 _MAX_PARTS = 16
 
 
+#: a grid point whose ṡ² is below this fraction of both neighbours' has collapsed
+_COLLAPSE = 0.25
+#: an end interval whose |s̈| is below this fraction of its neighbour's has collapsed
+_COLLAPSE_END = 1e-3
+
+
+def _collapsed_intervals(sol: ToppraGrid) -> Array:
+    """The intervals on both sides of every interior grid point where ṡ collapses.
+
+    toppra's forward pass takes the largest ṡ at every grid point.  On an interval
+    whose admissible ṡ dips inside it (a tight blend spanning one interval: the
+    acceleration rows at its middle allow far less than at its ends), the constant s̈
+    of the interval makes ṡ² linear in s, so ṡ²_{i+1} = 2 ṡ²_mid − ṡ²_i: the largest
+    ṡ_i leaves next to nothing at the interval's end, and the motion almost stops
+    there although the next interval allows much more (measured on a 27-point irb360
+    random path: ṡ ≈ 1e-4 at the ends of 2 cm blends, 40 % longer than its
+    jerk-limited timing).  Such a point, ṡ² below ``_COLLAPSE`` of both neighbours
+    (not a corner stop), has its two intervals refined, so that ṡ can dip and rise
+    again inside the blend.  Next to an end at rest the neighbour there is 0, and the
+    collapse shows as the end interval's s̈: ṡ² = 2 Δ |s̈| is all the end interval
+    needs, and a collapse leaves it creeping (measured: |s̈| 3e-9 of the neighbouring
+    interval's, 1929 s on its 11 cm); below ``_COLLAPSE_END`` of it both are refined.
+    """
+    x = sol.sd**2
+    N = len(x) - 1
+    stops = np.asarray(sol.meta.get("stops", ()), dtype=int)
+    inner = np.arange(1, N)
+    low = x[inner] < _COLLAPSE * np.minimum(x[inner - 1], x[inner + 1])
+    low &= ~np.isin(inner, stops)
+    i = inner[low]
+    out = [i - 1, i]
+    u = np.abs(sol.sdd)
+    if N >= 3:
+        for point, end, nb in ((1, 0, 1), (N - 1, N - 1, N - 2)):
+            if point not in stops and u[end] < _COLLAPSE_END * u[nb]:
+                out.append(np.array([end, nb]))
+    return np.unique(np.concatenate(out)).astype(int)
+
+
 def _refine_parts(excess: Array, target: float) -> Array:
     """Pieces per interval that bring a predicted excess below ``target``: the excess
     of the constant-s̈ model falls with the square of the spacing, so an interval with
@@ -772,12 +811,19 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                     predicted = {"velocity": pv, "acceleration": pa}
                 excess = 2.0 * (r_iv - 1.0)
                 bad = np.flatnonzero(excess > refine_above)
-                if len(bad) and refinements < max_refinements:
+                collapsed = _collapsed_intervals(sol)
+                if (len(bad) or len(collapsed)) and refinements < max_refinements:
                     # cut each into as many pieces as its excess asks for (to half
-                    # the threshold: the re-solve moves the profile a little)
-                    gp = _split(gp, bad, _refine_parts(excess[bad], 0.5 * refine_above))
+                    # the threshold: the re-solve moves the profile a little); the
+                    # intervals around a collapse of ṡ into four
+                    parts = np.zeros(len(gp) - 1, dtype=int)
+                    parts[bad] = _refine_parts(excess[bad], 0.5 * refine_above)
+                    parts[collapsed] = np.maximum(parts[collapsed], 4)
+                    iv = np.flatnonzero(parts)
+                    gp = _split(gp, iv, parts[iv])
                     refinements += 1
-                    history.append({"grid_points": len(sol.s), "refined": len(bad),
+                    history.append({"grid_points": len(sol.s), "refined": len(iv),
+                                    "collapsed": len(collapsed),
                                     "predicted_velocity": pv, "predicted_acceleration": pa})
                     sol = None
                     continue
