@@ -376,3 +376,35 @@ def test_tight_blends_on_a_long_path_do_not_stop_the_motion():
     assert traj.duration < 1.02 * raw_toppra(jp, IRB, grid=800).duration
     assert any(h.get("collapsed", 0) for h in traj.info["history"])
     assert traj.info["solve_time"] < 10.0
+
+
+def test_a_verified_miss_is_refined_where_it_is():
+    """``_refine_misses``: the interval cut by its measured excess and its worst
+    sample added as a grid point (not again where it already is one)."""
+    from delta_opt.planners.toppra_backend import _refine_misses
+    g = np.array([0.0, 1.0, 2.0, 3.0])
+    out = _refine_misses(g, np.array([1]), np.array([1.3]), np.array([1.0 + 1.5e-3]), 1e-3)
+    np.testing.assert_allclose(out, [0.0, 1.0, 1.3, 1.5, 2.0, 3.0])
+    out = _refine_misses(g, np.array([0, 2]), np.array([0.5, 2.7]),
+                         np.array([1.0 + 4e-3, 1.0 + 1e-4]), 1e-3)
+    np.testing.assert_allclose(out, [0.0, 1 / 3, 0.5, 2 / 3, 1.0, 2.0, 2.5, 2.7, 3.0])
+
+
+@pytest.mark.parametrize("n, seed, key", [(25, 22, "refined_at_misses"),
+                                           (28, 25, "capped_at_misses")])
+def test_a_missed_limit_slows_the_motion_only_where_it_is(n, seed, key):
+    """Seed random tasks 22 and 25 of the long runs (25 and 28 points).  Task 22:
+    inside a 16 mm g2 blend q″ reaches 6000 rad/m² over about a millimetre, narrower
+    than the sub-samples; with the refinements spent, the verification found 6x the
+    acceleration limit and the wrapper scaled the whole motion by 2.5 (10.4 s).  Task
+    25: one blend 1.106x the acceleration limit, a uniform scaling of 1.088.  Now a large
+    miss is refined where it is, a small one capped there, and what the prediction
+    still flags is capped locally: no uniform scaling beyond 2 %, and within 5 % of raw
+    toppra (which breaks the limits) on a grid four times finer."""
+    pts = random_waypoints(SEED, n, seed=seed, style="g2")
+    jp = waypoint_path(pts, 0.002, "g2").joint_path(SEED)
+    traj = plan_toppra(jp, SEED)
+    info = traj.info
+    assert info["verified_va"] and any(key in h for h in info["history"])
+    assert info["time_scale"] < 1.02
+    assert traj.duration < 1.05 * raw_toppra(jp, SEED, grid=800).duration

@@ -569,6 +569,9 @@ def _split(grid: Array, intervals: Array, parts: int | Array = 2) -> Array:
     return np.unique(np.concatenate([grid, *new]))
 
 
+#: most rounds of local ṡ caps once the refinements are spent
+_MAX_CAPS = 3
+
 #: most pieces one refinement cuts an interval into
 _MAX_PARTS = 16
 
@@ -686,18 +689,42 @@ def _predicted_ratios(path: JointPath, sol: ToppraGrid, limits: Limits, samples:
     return float(rv.max()), float(ra.max()), r_iv
 
 
-def _violating_intervals(traj: ToppraTrajectory, grid: Array, limits: Limits,
-                         rate: float) -> Array:
-    """Indices of grid intervals where velocity or acceleration exceeds its limit."""
+def _misses(traj: ToppraTrajectory, grid: Array, limits: Limits,
+            rate: float) -> tuple[Array, Array, Array]:
+    """Where the dense grid finds velocity or acceleration over its limit: per grid
+    interval with a violating sample, its index, the path parameter of its worst
+    sample and the time scaling that sample needs, max(r_v, √r_a)."""
     t = traj.dense_times(rate)
     lim = limits.as_array()
     E = traj._eval_upto(t, 2)             # q̇, q̈ as verify evaluates them
-    bad = np.zeros(len(t), dtype=bool)
-    for k in (1, 2):
-        bad |= np.any(np.abs(E[k]) > lim[k - 1] * (1 + 1e-12), axis=1)
-    s = traj.law(t[bad])
+    r = np.maximum(np.abs(E[1]) / lim[0], np.sqrt(np.abs(E[2]) / lim[1])).max(axis=1)
+    bad = np.flatnonzero(r > 1.0 + 1e-12)
+    s = np.clip(traj.law(t[bad]), 0.0, traj.path.length)
     idx = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, len(grid) - 2)
-    return np.unique(idx)
+    iv = np.unique(idx)
+    worst_s, worst_r = np.empty(len(iv)), np.empty(len(iv))
+    for n, i in enumerate(iv):
+        sel = np.flatnonzero(idx == i)
+        j = sel[np.argmax(r[bad[sel]])]
+        worst_s[n], worst_r[n] = s[j], r[bad[j]]
+    return iv, worst_s, worst_r
+
+
+def _refine_misses(grid: Array, iv: Array, worst_s: Array, worst_r: Array,
+                   target: float) -> Array:
+    """The grid refined where the dense verification found a miss: each interval cut
+    into as many pieces as its measured excess 2 (r − 1) asks for (:func:`_refine_parts`),
+    and the worst sample's path parameter added as a grid point, where the next solve
+    imposes the limits exactly.  A spike narrower than the sub-samples (a curvature
+    peak of a tight blend, over about a millimetre of a long path's grid) is missed by
+    the prediction; halving its interval took as many solves as the spike is narrow,
+    and uniform time scaling then slowed the whole motion for it (measured: 2.5x on a
+    25-point seed random path whose joint 1 reached 6x its acceleration limit)."""
+    g = _split(grid, iv, _refine_parts(2.0 * (worst_r - 1.0), target))
+    d = np.abs(g[np.clip(np.searchsorted(g, worst_s), 1, len(g) - 1)[:, None]
+                 - np.array([[1, 0]])] - worst_s[:, None]).min(axis=1)
+    new = worst_s[d > 1e-6 * np.diff(grid)[iv]]
+    return np.unique(np.concatenate([g, new]))
 
 
 # ---------------------------------------------------------------------- planner
@@ -729,16 +756,19 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         Intervals whose overshoot predicted between the sub-samples would cost
         more than this fraction of time if fixed by time scaling are cut into
         ⌈√(2·excess/refine_above)⌉ pieces (2 to 16; the excess falls with the square
-        of the spacing) and toppra re-run (a miss found by the verification: halved,
-        when ten times larger);
-        the rest is removed by time scaling.  Measured on the Adept g2 and waypoints
+        of the spacing) and toppra re-run, as are the two intervals around a collapse
+        of ṡ (into four); a miss found by the verification, when ten times larger, is
+        refined the same way by its measured excess, with its worst sample added as a
+        grid point; the rest is removed by time scaling.  Measured on the Adept g2 and waypoints
         paths (both presets, N = 100-400): 1e-2 instead of 1e-3 gave 0.03-0.8 % longer
         durations (about the grid's own discretisation error at N = 100: 0.9 %) at
         2-5x less planning time; pass 1e-3 for the last fraction of a percent.
     max_refinements : int
-        Re-solves on a refined grid, at most (then only time scaling).
+        Re-solves on a grid refined by the prediction, at most (then only time
+        scaling and the refinement of large verified misses).
     max_fix_iterations : int
-        Re-verifications after a fix before giving up with ``SolverError``.
+        Re-verifications after a fix (a time scaling or a refinement at the verified
+        misses) before giving up with ``SolverError``.
     verify_rate : float
         Rate of the dense verification grid [Hz] (≥ 10 kHz).
 
@@ -751,7 +781,8 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         ``grid`` {"s", "sd", "sdd"} (the grid solution of the returned, verified
         trajectory: toppra's ṡ and s̈ divided by ``time_scale`` and its square),
         ``time_scale``, ``overshoot_iterations`` (refinements and
-        re-verifications after the first), ``history``, ``predicted_ratios``
+        re-verifications after the first), ``refinements`` (all),
+        ``miss_refinements`` (those at verified misses), ``history``, ``predicted_ratios``
         (velocity / acceleration ratios predicted between the sub-samples of the first
         solve, before any fix),
         ``verified_va`` (velocity, acceleration and joint range hold on the
@@ -794,13 +825,18 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         scale = 1.0
         sol = None
         refinements = 0
+        miss_refinements = 0
+        #: ṡ caps at grid points [path unit/s]: local time scaling (see below)
+        caps: dict[float, float] = {}
+        capped = 0
         fixes = 0
         verify_time = 0.0
         while True:
             if sol is None:
+                cap = np.array([caps.get(float(x), np.inf) for x in gp]) if caps else None
                 sol = solve_toppra_grid(jp, lim, gp, sd_start=sd_start, sd_end=sd_end,
                                         interval_samples=interval_samples,
-                                        end_ramp=zero_end_acceleration)
+                                        end_ramp=zero_end_acceleration, sd_cap=cap)
                 toppra_time += sol.solve_time
                 # cheap look between the constrained sub-samples: refine the intervals
                 # whose time scaling would cost more than refine_above, else start from
@@ -812,7 +848,8 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                 excess = 2.0 * (r_iv - 1.0)
                 bad = np.flatnonzero(excess > refine_above)
                 collapsed = _collapsed_intervals(sol)
-                if (len(bad) or len(collapsed)) and refinements < max_refinements:
+                if (len(bad) or len(collapsed)) and \
+                        refinements - miss_refinements < max_refinements:
                     # cut each into as many pieces as its excess asks for (to half
                     # the threshold: the re-solve moves the profile a little); the
                     # intervals around a collapse of ṡ into four
@@ -824,6 +861,23 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                     refinements += 1
                     history.append({"grid_points": len(sol.s), "refined": len(iv),
                                     "collapsed": len(collapsed),
+                                    "predicted_velocity": pv, "predicted_acceleration": pa})
+                    sol = None
+                    continue
+                if len(bad) and capped < _MAX_CAPS:
+                    # the refinements are spent and some intervals still break a limit
+                    # between their sub-samples: slow those down, not the whole motion
+                    # (a uniform time scaling of 1.09 for one interval's excess on a
+                    # 25-point random path): ṡ capped at both ends of each by its own
+                    # time scaling, with the margin used below, and toppra run again
+                    f = 1.0 + 2.0 * (r_iv[bad] - 1.0)
+                    for i, fi in zip(bad, f):
+                        for j in (i, i + 1):
+                            if 0 < j < len(gp) - 1 and sol.sd[j] > 0:
+                                key = float(gp[j])
+                                caps[key] = min(caps.get(key, math.inf), sol.sd[j] / fi)
+                    capped += 1
+                    history.append({"grid_points": len(gp), "capped": len(bad),
                                     "predicted_velocity": pv, "predicted_acceleration": pa})
                     sol = None
                     continue
@@ -850,10 +904,29 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                                   status="NotVerified", best=traj)
             fixes += 1
             r = max(rv, math.sqrt(ra))
-            # a verification costs more than a solve: refine only for a large miss
-            if 1.5 * (r - 1.0) > 10.0 * refine_above and refinements < max_refinements:
-                gp = _split(gp, _violating_intervals(traj, gp, lim, verify_rate))
+            # a verification costs more than a solve: refine only for a large miss (at
+            # the misses themselves, with the fixes as its budget: the refinements of
+            # the prediction may be spent)
+            if 1.5 * (r - 1.0) > 10.0 * refine_above:
+                gp = _refine_misses(gp, *_misses(traj, gp, lim, verify_rate),
+                                    0.5 * refine_above)
                 refinements += 1
+                miss_refinements += 1
+                history.append({"grid_points": len(gp), "refined_at_misses": True})
+                sol = None
+            elif fixes < max_fix_iterations - 1:
+                # a small miss: slow down where it is (ṡ capped at both ends of each
+                # missed interval by its own time scaling, with the margin below) and
+                # solve again; the last fix left is a uniform time scaling, which
+                # always holds (measured: a uniform 1.088 for one blend's 1.106 x the
+                # acceleration limit on a 28-point random path)
+                for i, ri in zip(*_misses(traj, gp, lim, verify_rate)[::2]):
+                    f = 1.0 + 1.5 * (ri - 1.0) + 1e-9
+                    for j in (i, i + 1):
+                        if 0 < j < len(gp) - 1 and sol.sd[j] > 0:
+                            key = float(gp[j])
+                            caps[key] = min(caps.get(key, math.inf), sol.sd[j] / f)
+                history.append({"grid_points": len(gp), "capped_at_misses": True})
                 sol = None
             else:
                 # exact time scaling; half as much again, since the peaks are sharp and
@@ -865,6 +938,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         toppra_time=toppra_time, verify_time=verify_time,
         grid={"s": sol.s, "sd": sol.sd / scale, "sdd": sol.sdd / scale**2},
         time_scale=scale, overshoot_iterations=len(history) - 1, refinements=refinements,
+        miss_refinements=miss_refinements, capped=capped,
         history=history,
         predicted_ratios=predicted, verified_va=va_ok(rep), jerk_bounded=rep.worst["jerk"] < math.inf,
         acceleration_jump=jump,
