@@ -169,6 +169,20 @@ def robustness(tr: dict[str, Any] | None) -> list[str]:
             viol += s["verified_violations"]
             nonfin += s["non_finite"]
         out.append(f"| {label} | {' | '.join(cells)} | {viol} | {nonfin} |")
+    # a consistency check of the planners against each other: TOPP-RA has no jerk
+    # limit, so on the same path it should never take longer than the jerk-limited
+    # optimum beyond the discretisation of its grid (here: more than 0.5 %)
+    cells = []
+    for _, p, d in runs:
+        by: dict[int, dict[str, float]] = {}
+        for r in d.get("rows", []):
+            if r["robot"] == p and r["ok"]:
+                by.setdefault(r["seed"], {})[r["planner"]] = r["duration"]
+        ratios = [v["toppra"] / v["casadi-jerk"] for v in by.values()
+                  if "toppra" in v and "casadi-jerk" in v]
+        cells.append(f"{sum(x > 1.005 for x in ratios)} of {len(ratios)} (max {max(ratios):.3f})"
+                     if ratios else "—")
+    out.append(f"| TOPP-RA slower than CasADi by > 0.5 % | {' | '.join(cells)} | | |")
     failures = []
     for run_label, _, d in runs:
         if "summary" in d:

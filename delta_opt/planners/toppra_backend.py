@@ -31,6 +31,19 @@ What raw toppra gets wrong, and what this wrapper does about it
   s(t) → s(t / r) with r = max(r_v, √r_a): it divides the velocity ratio by r and
   the acceleration ratio by r², so the re-verified result holds.  Nothing is
   accepted that ``verify`` does not pass for velocity and acceleration.
+* What needs slowing down in one place is slowed down there: a large miss of the
+  verification is refined at the worst sample itself (a curvature spike of a tight
+  blend can be narrower than the sub-samples), a small one, and what the
+  prediction still flags once its refinements are spent, by capping ṡ at that
+  interval's ends and solving again; a uniform time scaling is left for the margin
+  and the last fix.  On long paths through many waypoints the uniform scaling had
+  slowed whole motions by up to 2.5x for one blend.
+* toppra's forward pass takes the largest ṡ at every grid point, which is optimal
+  only when a larger ṡ at one point never leaves less at the next.  On an interval
+  whose admissible ṡ dips inside it (a tight blend spanning a single interval of a
+  long path's grid) ṡ² is linear over the interval, and the largest ṡ at its start
+  leaves ṡ ≈ 0 at its end: such a collapse is detected and its intervals refined
+  (:func:`_collapsed_intervals`).
 * Jerk: with s̈ piecewise constant, q̈ jumps at every grid switch, so the jerk is a
   Dirac — unbounded.  The result's ``verify`` reports the jerk ratio as ``inf``
   with a violation naming the largest jump; ``info["verified_va"]`` says whether
