@@ -628,6 +628,18 @@ def _collapsed_intervals(sol: ToppraGrid) -> Array:
     return np.unique(np.concatenate(out)).astype(int)
 
 
+def _cap(caps: dict[float, float], sol: ToppraGrid, intervals: Array, factors: Array) -> None:
+    """Local time scaling: ṡ at both ends of each interval (interior grid points where
+    the motion moves) capped at its value in ``sol`` divided by the interval's factor,
+    into ``caps`` (path parameter → cap; the smaller cap kept), for the next solve."""
+    n = len(sol.s)
+    for i, f in zip(intervals, factors):
+        for j in (i, i + 1):
+            if 0 < j < n - 1 and sol.sd[j] > 0:
+                key = float(sol.s[j])
+                caps[key] = min(caps.get(key, math.inf), float(sol.sd[j] / f))
+
+
 def _refine_parts(excess: Array, target: float) -> Array:
     """Pieces per interval that bring a predicted excess below ``target``: the excess
     of the constant-s̈ model falls with the square of the spacing, so an interval with
@@ -795,7 +807,9 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         trajectory: toppra's ṡ and s̈ divided by ``time_scale`` and its square),
         ``time_scale``, ``overshoot_iterations`` (refinements and
         re-verifications after the first), ``refinements`` (all),
-        ``miss_refinements`` (those at verified misses), ``history``, ``predicted_ratios``
+        ``miss_refinements`` (those at verified misses), ``capped`` (rounds of local
+        ṡ caps for what the prediction flags once its refinements are spent; caps at
+        verified misses are in ``history``), ``history``, ``predicted_ratios``
         (velocity / acceleration ratios predicted between the sub-samples of the first
         solve, before any fix),
         ``verified_va`` (velocity, acceleration and joint range hold on the
@@ -883,12 +897,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                     # (a uniform time scaling of 1.09 for one interval's excess on a
                     # 25-point random path): ṡ capped at both ends of each by its own
                     # time scaling, with the margin used below, and toppra run again
-                    f = 1.0 + 2.0 * (r_iv[bad] - 1.0)
-                    for i, fi in zip(bad, f):
-                        for j in (i, i + 1):
-                            if 0 < j < len(gp) - 1 and sol.sd[j] > 0:
-                                key = float(gp[j])
-                                caps[key] = min(caps.get(key, math.inf), sol.sd[j] / fi)
+                    _cap(caps, sol, bad, 1.0 + 2.0 * (r_iv[bad] - 1.0))
                     capped += 1
                     history.append({"grid_points": len(gp), "capped": len(bad),
                                     "predicted_velocity": pv, "predicted_acceleration": pa})
@@ -933,12 +942,8 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
                 # solve again; the last fix left is a uniform time scaling, which
                 # always holds (measured: a uniform 1.088 for one blend's 1.106 x the
                 # acceleration limit on a 28-point random path)
-                for i, ri in zip(*_misses(traj, gp, lim, verify_rate)[::2]):
-                    f = 1.0 + 1.5 * (ri - 1.0) + 1e-9
-                    for j in (i, i + 1):
-                        if 0 < j < len(gp) - 1 and sol.sd[j] > 0:
-                            key = float(gp[j])
-                            caps[key] = min(caps.get(key, math.inf), sol.sd[j] / f)
+                iv, _, worst_r = _misses(traj, gp, lim, verify_rate)
+                _cap(caps, sol, iv, 1.0 + 1.5 * (worst_r - 1.0) + 1e-9)
                 history.append({"grid_points": len(gp), "capped_at_misses": True})
                 sol = None
             else:
