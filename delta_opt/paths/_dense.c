@@ -165,8 +165,10 @@ static void segment(int type, const double *p, double s, int K, double *o, long 
     }
 }
 
-/* Delta IK jet of one point: P (K+1 rows of xyz), Q (K+1 rows of 3 joints) */
-static int ik_jet(const double *geo, const double *P, int K, double *Q) {
+/* Delta IK jet of one point: P (K+1 rows of xyz), Q (K+1 rows of 3 joints).  With sc,
+ * the angle's (sin, cos) of each joint up to a positive factor go to sc[2i], sc[2i+1]
+ * and Q[i] = atan2(sc[2i], sc[2i+1]) is left to the caller. */
+static int ik_jet(const double *geo, const double *P, int K, double *Q, double *sc) {
     double L2 = 2.0 * geo[0], Lsq = geo[0] * geo[0], lsq = geo[1] * geo[1], d = geo[2];
     double stol = geo[3];
     const double *U = geo + 4;
@@ -201,7 +203,12 @@ static int ik_jet(const double *geo, const double *P, int K, double *Q) {
         double c1 = -2.0 * (pp01 + d * x1);
         double H1 = z1 * LS - x1 * LC;
         double t1 = (H1 - c1) * iD;
-        Q[i] = atan2(sn, cn);
+        if (sc) {
+            sc[2 * i] = sn;
+            sc[2 * i + 1] = cn;
+        } else {
+            Q[i] = atan2(sn, cn);
+        }
         Q[3 + i] = t1;
         if (K >= 2) {
             double x2 = u[0] * p2[0] + u[1] * p2[1] + u[2] * p2[2], z2 = p2[2];
@@ -243,8 +250,11 @@ typedef struct {
 
 /* q and its first `orders` time derivatives at time ti: e[k][joint]; the hints are the
  * law piece, the path segment and the blend's table entry of the previous sample.
+ * With pos (6 values), the position is not computed: pos gets each joint's (sin, cos)
+ * of ik_jet and its carry term, e[0][q] = atan2(pos[2q], pos[2q+1]) + pos[6 + q].
  * Returns 1 where the point is out of reach or singular. */
-static int sample(const Traj *T, double ti, long *hj, long *hk, long *hb, double e[4][3]) {
+static int sample(const Traj *T, double ti, long *hj, long *hk, long *hb, double e[4][3],
+                  double *pos) {
     long npc = T->nb - 1;
     int orders = T->orders;
     long j = find_from(T->tb, T->nb, ti, npc - 1, hj);
@@ -258,10 +268,11 @@ static int sample(const Traj *T, double ti, long *hj, long *hk, long *hb, double
     double us = clip(s - T->off[k], 0.0, T->slen[k]);
     double P[12], Q[12];
     segment((int)T->stype[k], T->par + T->spar[k], us, orders, P, hb);
-    if (ik_jet(T->geo, P, orders, Q)) return 1;
+    if (ik_jet(T->geo, P, orders, Q, pos)) return 1;
     double ds = T->carry ? clip(s_law, 0.0, T->plen) - s : 0.0;
     for (int q = 0; q < 3; q++) {
-        e[0][q] = T->carry ? Q[q] + Q[3 + q] * ds : Q[q];
+        if (pos) pos[6 + q] = T->carry ? Q[3 + q] * ds : 0.0;
+        else e[0][q] = T->carry ? Q[q] + Q[3 + q] * ds : Q[q];
         e[1][q] = Q[3 + q] * sd;
     }
     if (orders >= 2)
@@ -292,23 +303,41 @@ long dense_eval(long n, const double *t, TRAJ_ARGS, double *E) {
     long hj = 0, hk = 0, hb = 0;
     double e[4][3];
     for (long i = 0; i < n; i++) {
-        if (sample(&T, t[i], &hj, &hk, &hb, e)) return -(1 + i);
+        if (sample(&T, t[i], &hj, &hk, &hb, e, 0)) return -(1 + i);
         for (int k = 0; k <= orders; k++)
             for (int q = 0; q < 3; q++) E[3 * (k * n + i) + q] = e[k][q];
     }
     return 0;
 }
 
+/* A monotone stand-in for atan2(y, x) on (-pi, pi], in (-2, 2] (the "diamond angle"):
+ * its slope is 1/2 to 1 per radian, and -0 is treated as atan2 treats it. */
+static double pseudo_angle(double y, double x) {
+    double ay = fabs(y), r = ay / (fabs(x) + ay);
+    double p = x >= 0.0 ? r : 2.0 - r;
+    return signbit(y) ? -p : p;
+}
+
 /* The peaks of dense_eval's E without storing it: for k = 0..orders and each joint the
  * largest and smallest value, hi[3k + q] and lo[3k + q], and the first sample index where
  * each is reached, ihi and ilo (numpy's argmax / argmin).  nonfinite[k] counts the
  * samples of order k with a NaN or infinite value (the peaks then skip them).  Returns
- * what dense_eval returns. */
+ * what dense_eval returns.
+ *
+ * The position's atan2 is most of a sample's cost and only its peaks are wanted: it is
+ * evaluated only where the sample can reach one.  Each joint's pseudo_angle of the
+ * sample, monotone in the angle with slope at most 1, is compared with the largest and
+ * smallest seen so far (pa_hi, pa_lo); the sample that reaches the position's maximum
+ * has a pseudo angle at least pa_hi - 2C - (round-off), C the largest carry term so far
+ * (|q'| ds of the one-sided TOPP-RA law, below 1e-9 rad), so every sample within
+ * margin = 1e-9 + 2C of pa_hi is evaluated, and the others cannot be the maximum (nor
+ * tie with it): hi, lo, ihi and ilo are those of evaluating every sample. */
 long dense_reduce(long n, const double *t, TRAJ_ARGS, double *hi, double *lo, long *ihi,
                   long *ilo, long *nonfinite) {
     const Traj T = TRAJ_INIT;
     long hj = 0, hk = 0, hb = 0;
-    double e[4][3];
+    double e[4][3], pos[9];
+    double pa_hi[3], pa_lo[3], carry_max = 0.0;
     for (int k = 0; k <= orders; k++) {
         nonfinite[k] = 0;
         for (int q = 0; q < 3; q++) {
@@ -317,8 +346,29 @@ long dense_reduce(long n, const double *t, TRAJ_ARGS, double *hi, double *lo, lo
             ihi[3 * k + q] = ilo[3 * k + q] = 0;
         }
     }
+    for (int q = 0; q < 3; q++) {
+        pa_hi[q] = -INFINITY;
+        pa_lo[q] = INFINITY;
+    }
     for (long i = 0; i < n; i++) {
-        if (sample(&T, t[i], &hj, &hk, &hb, e)) return -(1 + i);
+        if (sample(&T, t[i], &hj, &hk, &hb, e, pos)) return -(1 + i);
+        for (int q = 0; q < 3; q++) {
+            double c = fabs(pos[6 + q]);
+            if (c > carry_max || !isfinite(c)) carry_max = isfinite(c) ? c : INFINITY;
+        }
+        double margin = 1e-9 + 2.0 * carry_max;
+        for (int q = 0; q < 3; q++) {
+            double pa = pseudo_angle(pos[2 * q], pos[2 * q + 1]);
+            int cand = !(pa < pa_hi[q] - margin && pa > pa_lo[q] + margin);
+            if (pa > pa_hi[q] || !isfinite(pa)) pa_hi[q] = isfinite(pa) ? pa : INFINITY;
+            if (pa < pa_lo[q] || !isfinite(pa)) pa_lo[q] = isfinite(pa) ? pa : -INFINITY;
+            if (cand) {
+                double v = atan2(pos[2 * q], pos[2 * q + 1]);
+                e[0][q] = T.carry ? v + pos[6 + q] : v;
+            } else {
+                e[0][q] = 0.5 * (hi[q] + lo[q]);    /* inside the peaks: no update */
+            }
+        }
         for (int k = 0; k <= orders; k++)
             for (int q = 0; q < 3; q++) {
                 double v = e[k][q];

@@ -41,8 +41,9 @@ _SOURCE = Path(__file__).with_name("_dense.c")
 #: the loaded kernel, whether a build was tried, and why it failed
 _STATE: dict[str, Any] = {"lib": None, "tried": False, "error": None}
 
-_D = ctypes.POINTER(ctypes.c_double)
-_L = ctypes.POINTER(ctypes.c_long)
+#: the kernel's array arguments (double * and long *) are passed as addresses: a
+#: ctypes pointer object costs ~16 µs to make (``data_as``), 0.6 ms per TOPP-RA plan
+_D = _L = ctypes.c_void_p
 #: numpy's dtype of a C long
 _LONG = np.dtype(f"=i{ctypes.sizeof(ctypes.c_long)}")
 
@@ -88,8 +89,11 @@ def _library() -> Any:
     return lib
 
 
-def _ptr(a: Array) -> Any:
-    return a.ctypes.data_as(_D if a.dtype == np.float64 else _L)
+def _ptr(a: Array) -> int:
+    """The address of a C-contiguous float64 or C-long array, for the kernel."""
+    if not a.flags.c_contiguous or a.dtype not in (np.float64, _LONG):
+        raise TypeError(f"the kernel needs C-contiguous float64 or long arrays, got {a.dtype}")
+    return int(a.ctypes.data)
 
 
 def _segment(seg: Any) -> tuple[int, list[float]] | None:
@@ -197,7 +201,7 @@ def evaluate(traj: PathTrajectory, t: Array, orders: int,
     lib, args, _keep = a
     ta = np.ascontiguousarray(t, dtype=float)
     E = np.empty((orders + 1, len(ta), 3))
-    rc = lib.dense_eval(len(ta), _ptr(ta), *args, E.ctypes.data_as(_D))
+    rc = lib.dense_eval(len(ta), _ptr(ta), *args, _ptr(E))
     return E if rc == 0 else None
 
 
