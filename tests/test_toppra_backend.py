@@ -369,7 +369,7 @@ def test_tight_blends_on_a_long_path_do_not_stop_the_motion():
     four times finer (2.92 s, which overshoots the limits) plus 2 %."""
     pts = random_waypoints(IRB, 27, seed=24, style="g2")
     jp = waypoint_path(pts, 0.002, "g2").joint_path(IRB)
-    traj = plan_toppra(jp, IRB)
+    traj = plan_toppra(jp, IRB, grid=200)        # the grid it failed on (2040 by default now)
     assert traj.info["verified_va"]
     sd = traj.info["grid"]["sd"]
     assert sd[1:-1].min() > 0.05 * np.median(sd)
@@ -403,8 +403,21 @@ def test_a_missed_limit_slows_the_motion_only_where_it_is(n, seed, key):
     toppra (which breaks the limits) on a grid four times finer."""
     pts = random_waypoints(SEED, n, seed=seed, style="g2")
     jp = waypoint_path(pts, 0.002, "g2").joint_path(SEED)
-    traj = plan_toppra(jp, SEED)
+    traj = plan_toppra(jp, SEED, grid=200)       # the grid they failed on
     info = traj.info
     assert info["verified_va"] and any(key in h for h in info["history"])
     assert info["time_scale"] < 1.02
     assert traj.duration < 1.05 * raw_toppra(jp, SEED, grid=800).duration
+
+
+def test_the_default_grid_grows_with_the_pieces():
+    """200 intervals, or 40 per piece between breakpoints where that is more: the Adept
+    path (5 pieces) keeps 200, the 10-point waypoints path (17 pieces) gets 680, and
+    plan_toppra uses it when no grid is given."""
+    from delta_opt.planners.toppra_backend import default_grid
+    adept = adept_path(SEED, style="g2").joint_path(SEED)
+    wp = waypoints_path(SEED).joint_path(SEED)
+    assert default_grid(adept) == 200 and default_grid(wp) == 40 * 17
+    traj = plan_toppra(wp, SEED)
+    assert traj.info["iterations"] >= 680 and traj.info["verified_va"]
+    assert traj.duration == plan_toppra(wp, SEED, grid=680).duration

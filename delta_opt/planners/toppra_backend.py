@@ -94,6 +94,31 @@ _ONE_SIDED = 1e-9
 
 
 # ----------------------------------------------------------------------------- grid
+#: the default grid: at least this many intervals ...
+_DEFAULT_GRID = 200
+#: ... and at least this many per piece between the path's breakpoints
+_DEFAULT_PER_PIECE = 40
+
+
+def default_grid(path: JointPath) -> int:
+    """The default number of grid intervals of :func:`plan_toppra`: 200, or 40 per piece
+    between the path's breakpoints where that is more (paths of more than five pieces).
+
+    On a path through many waypoints a fixed 200 intervals leave each tight blend one or
+    two, and TOPP-RA then spends its refinements there and still times the motion
+    slower than it could.  Measured against 200, alternated per task in one process, on
+    the seeded random tasks of ``bench_random.py`` (3–10 and 3–30 points, and with
+    random limits): durations 0.5–2.1 % shorter (median per run; at most 0.34 % longer
+    on one task), tasks more than 0.5 % slower than the jerk-limited CasADi timing
+    14 → 8 and 16 → 13 (random limits, of 96), 8 → 0 (3–30 points, seed, of 28), at
+    1.19–1.34x the planning time (tens of milliseconds).  The Adept path (five pieces)
+    keeps 200.
+    """
+    bp = np.asarray(path.breakpoints, dtype=float)
+    pieces = max(1, len(np.unique(np.clip(bp, 0.0, path.length))) - 1)
+    return max(_DEFAULT_GRID, _DEFAULT_PER_PIECE * pieces)
+
+
 def make_grid(path: JointPath, grid: int | ArrayLike, adaptive: bool = True) -> Array:
     """Grid points s_0 = 0 < … < s_N = length of a path.
 
@@ -754,7 +779,7 @@ def _refine_misses(grid: Array, iv: Array, worst_s: Array, worst_r: Array,
 
 # ---------------------------------------------------------------------- planner
 @checked_options
-def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
+def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike | None = None,
                 zero_end_acceleration: bool = False, sd_start: float = 0.0,
                 sd_end: float = 0.0, interval_samples: int | None = None,
                 refine_above: float = 1e-2,
@@ -768,8 +793,9 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         A Cartesian path is converted with ``path.joint_path(robot)``.
     robot : DeltaRobot
         Its ``limits`` (velocity, acceleration) and joint range are used.
-    grid : int or array_like
-        Number of grid intervals, or the grid points (see :func:`make_grid`).
+    grid : int or array_like, optional
+        Number of grid intervals, or the grid points (see :func:`make_grid`).  None:
+        :func:`default_grid`, 200 or 40 per piece of the path, whichever is more.
     zero_end_acceleration : bool
         Start and end with q̈ = 0 (cubic ramps on the first and last interval).
     sd_start, sd_end : float
@@ -828,7 +854,7 @@ def plan_toppra(path: Any, robot: DeltaRobot, *, grid: int | ArrayLike = 200,
         raise ValidationError(f"`robot` must be a DeltaRobot, got {type(robot).__name__}")
     with Stopwatch() as total:
         jp = as_joint_path(path, robot)
-        gp = make_grid(jp, grid)
+        gp = make_grid(jp, default_grid(jp) if grid is None else grid)
         if interval_samples is None:
             # sub-sample spacing about L/400 (measured on the Adept paths: 4 instead of
             # 2 samples at N = 200 gained < 0.01 % of duration at 10 % more planning time)
@@ -991,6 +1017,7 @@ def raw_toppra(path: Any, robot: DeltaRobot, grid: int | ArrayLike = 200) -> Any
 __all__ = [
     "ToppraGrid",
     "ToppraTrajectory",
+    "default_grid",
     "make_grid",
     "plan_toppra",
     "raw_toppra",
