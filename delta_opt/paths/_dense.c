@@ -250,7 +250,7 @@ typedef struct {
 
 /* q and its first `orders` time derivatives at time ti: e[k][joint]; the hints are the
  * law piece, the path segment and the blend's table entry of the previous sample.
- * With pos (6 values), the position is not computed: pos gets each joint's (sin, cos)
+ * With pos (9 values), the position is not computed: pos gets each joint's (sin, cos)
  * of ik_jet and its carry term, e[0][q] = atan2(pos[2q], pos[2q+1]) + pos[6 + q].
  * Returns 1 where the point is out of reach or singular. */
 static int sample(const Traj *T, double ti, long *hj, long *hk, long *hb, double e[4][3],
