@@ -81,6 +81,15 @@ class VerifyReport:
         return asdict(self)
 
 
+def _peaks(t: Array, E: Array) -> tuple[Array, Array, Array, Array]:
+    """Largest and smallest value of each order and joint of samples ``E`` (orders + 1,
+    len(t), 3) and the first time of each (a NaN reaches both values)."""
+    # joint-major copy: a max over axis 0 of (samples, 3) is ~60x slower per element
+    # than over a contiguous row (measured: 0.39 ms vs 6 µs at 19 000 samples)
+    Et = np.ascontiguousarray(E.transpose(0, 2, 1))
+    return Et.max(axis=2), Et.min(axis=2), t[Et.argmax(axis=2)], t[Et.argmin(axis=2)]
+
+
 @dataclass
 class DensePeaks:
     """What :meth:`Trajectory.verify` needs of its dense grid, without the samples.
@@ -127,13 +136,9 @@ class DensePeaks:
     def from_samples(cls, t: Array, E: Array, n: int, m: int) -> DensePeaks:
         """From the samples of :meth:`Trajectory._dense_jet` (``t`` = the uniform grid,
         ``n`` points, then the ``m`` breakpoints, then ε before and after each)."""
-        # joint-major copy: a max over axis 0 of (samples, 3) is ~60x slower per element
-        # than over a contiguous row (measured: 0.39 ms vs 6 µs at 19 000 samples)
-        Et = np.ascontiguousarray(E.transpose(0, 2, 1))
-        hi, lo = Et.max(axis=2), Et.min(axis=2)         # a NaN reaches both
+        hi, lo, t_hi, t_lo = _peaks(t, E)
         nonfinite = ~(np.isfinite(hi) & np.isfinite(lo)).all(axis=1)
-        return cls(hi=hi, lo=lo, t_hi=t[Et.argmax(axis=2)], t_lo=t[Et.argmin(axis=2)],
-                   inner=t[n:n + m], centre=E[:, n:n + m], left=E[:, n + m:n + 2 * m],
+        return cls(hi=hi, lo=lo, t_hi=t_hi, t_lo=t_lo, inner=t[n:n + m], centre=E[:, n:n + m], left=E[:, n + m:n + 2 * m],
                    right=E[:, n + 2 * m:n + 3 * m], ends=E[:, [0, n - 1]],
                    duration=float(t[n - 1]), samples=len(t), nonfinite=nonfinite)
 
@@ -326,13 +331,11 @@ class Trajectory(ABC):
             # the breakpoint samples join the peaks (a NaN among them reaches them), in
             # the order of _dense_jet (centres, then left, then right sides): a tie is
             # then found at the same time
-            tt = np.concatenate([inner, left, right])
-            bt = np.ascontiguousarray(np.concatenate(
-                [Eb[:, :, 1], Eb[:, :, 0], Eb[:, :, 2]], axis=1).transpose(0, 2, 1))
-            bhi, blo = bt.max(axis=2), bt.min(axis=2)
+            bhi, blo, bt_hi, bt_lo = _peaks(
+                np.concatenate([inner, left, right]),
+                np.concatenate([Eb[:, :, 1], Eb[:, :, 0], Eb[:, :, 2]], axis=1))
             up, down = ~(bhi <= hi), ~(blo >= lo)
-            t_hi = np.where(up, tt[bt.argmax(axis=2)], t_hi)
-            t_lo = np.where(down, tt[bt.argmin(axis=2)], t_lo)
+            t_hi, t_lo = np.where(up, bt_hi, t_hi), np.where(down, bt_lo, t_lo)
             hi, lo = np.where(up, bhi, hi), np.where(down, blo, lo)
         nonfinite = (nonfinite > 0) | ~(np.isfinite(hi) & np.isfinite(lo)).all(axis=1)
         return DensePeaks(hi=hi, lo=lo, t_hi=t_hi, t_lo=t_lo, inner=inner,
