@@ -419,6 +419,68 @@ def test_stretched_scaled_variables_are_the_slowed_law(g2_plan):
     assert _stretched(x, sc, lay, 1.0) is x
 
 
+def test_interval_peaks_are_the_worst_samples_of_each_interval(arc, arc_plan, robot):
+    """``_interval_peaks`` (reductions over the sub-grid and the sorted verify grid)
+    against a plain loop: every sample's |q̇|, |q̈|, |q⃛| / limit folded into its
+    interval one at a time, with and without the dense grid."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners._casadi_warm import Profile
+    from delta_opt.planners.casadi_jerk import (_CERT_POINTS, _initial_guess,
+                                                _interval_peaks, _physical, _trajectory)
+    nodes = np.asarray(arc_plan.info["nodes"])
+    N = len(nodes) - 1
+    lay = nlp.Layout(N=N, m=1)
+    stop = np.isin(nodes, arc_plan.info["stops"])
+    h, u, w, v, a = _initial_guess(nodes, Profile.from_law(arc_plan.law), stop)
+    sc = np.array([h.mean(), v.max(), np.abs(a).max(), np.abs(u).max()])
+    x = lay.join(h / sc[0], u / sc[3], w * sc[0] / sc[3], v / sc[1], a / sc[2],
+                 np.full((1, N), 0.5))
+    traj = _trajectory(arc, nodes, x, sc, lay)
+    lim = robot.limits.as_array()
+    h, u, w, v, a = _physical(x, sc, lay)          # the values the NLP vector holds
+    breaks = np.concatenate([[0.0], np.cumsum(h)])
+    for dense in (False, True):
+        got = _interval_peaks(traj, arc, lim, nodes, x, sc, lay, dense)
+        frac = np.linspace(0.0, 1.0 - 1e-9, _CERT_POINTS + 1)
+        k = np.repeat(np.arange(N), len(frac))
+        th = (h[:, None] * frac[None, :]).ravel()
+        if dense:
+            td = traj.dense_times()
+            kd = np.clip(np.searchsorted(breaks, td, side="right") - 1, 0, N - 1)
+            k = np.concatenate([k, kd])
+            th = np.concatenate([th, np.clip(td - breaks[kd], 0.0, h[kd])])
+        s = nodes[k] + th * (v[k] + th * (a[k] / 2 + th * (u[k] / 6 + th * w[k] / 24)))
+        sd = v[k] + th * (a[k] + th * (u[k] / 2 + th * w[k] / 6))
+        sdd = a[k] + th * (u[k] + th * w[k] / 2)
+        sddd = u[k] + th * w[k]
+        Q = np.asarray(arc.derivatives(np.clip(s, 0.0, arc.length)))
+        want = np.zeros((3, 3, N))
+        for i in range(len(k)):
+            vals = (np.abs(Q[1][i] * sd[i]) / lim[0],
+                    np.abs(Q[2][i] * sd[i]**2 + Q[1][i] * sdd[i]) / lim[1],
+                    np.abs(Q[3][i] * sd[i]**3 + 3 * Q[2][i] * sd[i] * sdd[i]
+                           + Q[1][i] * sddd[i]) / lim[2])
+            for q in range(3):
+                want[q, :, k[i]] = np.maximum(want[q, :, k[i]], vals[q])
+        # equal to the last bits (numpy's array and scalar powers round differently)
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=0.0)
+        assert got.min() >= 0.0 and np.all(got.max(axis=(0, 1)) > 0.0)
+
+
+def test_profile_from_law_samples_every_piece_ends_included(g2_plan):
+    """``Profile.from_law``: per_piece + 1 samples of every piece of the law, the
+    breakpoints themselves among them, strictly increasing, and the law's values."""
+    from delta_opt.planners._casadi_warm import Profile
+    law = g2_plan.law
+    prof = Profile.from_law(law, per_piece=4)
+    br = np.asarray(law.breakpoints)
+    assert len(prof.t) == 4 * (len(br) - 1) + 1
+    assert np.all(np.diff(prof.t) > 0)
+    assert np.isin(br, prof.t).all()
+    np.testing.assert_array_equal(prof.v, law(prof.t, 1))
+    np.testing.assert_array_equal(prof.s, law(prof.t))
+
+
 def test_phase_stretch_slows_each_phase_by_its_own_factor(arc_plan):
     """``_phase_stretched``: each phase between stops is the law slowed down uniformly by
     its own factor (the same s in ρ_p times the phase's time, ṡ/ρ_p, s⃛/ρ_p³), the stops

@@ -89,9 +89,11 @@ class Profile:
 
     @classmethod
     def from_law(cls, law: PiecewiseTimeLaw, per_piece: int = 8) -> Profile:
-        br = law.breakpoints
-        t = np.unique(np.concatenate([np.linspace(br[i], br[i + 1], per_piece + 1)
-                                      for i in range(len(br) - 1)]))
+        br = np.asarray(law.breakpoints, dtype=float)
+        frac = np.linspace(0.0, 1.0, per_piece + 1)[None, :]
+        pts = br[:-1, None] + frac * np.diff(br)[:, None]
+        pts[:, -1] = br[1:]                      # the ends exactly, as linspace has them
+        t = np.unique(pts)
         return cls(t, law(t), law(t, 1), law(t, 2), law)
 
 

@@ -356,11 +356,18 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
 
     # ---- warm start
     t0 = time.perf_counter()
-    prof = toppra_profile(path, robot, stop_s, grid=max(100, grid or initial_grid))
+    pieces = _pieces(path, stop_s)
+    presolve = grid is not None and grid >= 4 * _PRESOLVE_MIN
+    coarse = max(_grid_size(grid // 4), 2 * (len(pieces) - 1)) if presolve else 0
+    # TOPP-RA on the grid that the start is for: the presolve's, where there is one
+    # (measured on the 8 benchmark paths at their grids, alternated in one process:
+    # 0.89-1.07x the planning time, 0.975x on average, the same durations to 1e-5 s;
+    # on the seed ``waypoints`` arc path, 17 phases at N = 896, 20 ms less)
+    prof = toppra_profile(path, robot, stop_s,
+                          grid=max(100, coarse if presolve else grid or initial_grid))
     warm_info = {"method": "toppra", "duration": prof.duration,
                  "time": time.perf_counter() - t0}
 
-    pieces = _pieces(path, stop_s)
     curvature = _curvature_measure(path, pieces)    # one path, one measure for every grid
     if max_grid is None:
         max_grid = _default_max_grid(len(pieces) - 1, initial_grid)
@@ -384,10 +391,9 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     change = math.nan
     duals = None
     rows = None
-    if grid is not None and grid >= 4 * _PRESOLVE_MIN:
+    if presolve:
         # a fine grid from the TOPP-RA guess needs many IPOPT iterations (measured: 119 at
         # N = 640 on the g2 Adept path); from the optimum of a 4x coarser grid, few
-        coarse = max(_grid_size(grid // 4), 2 * (len(pieces) - 1))
         try:
             warm = _solve_grid(path, robot, limits, pieces, stop_s, coarse, prof,
                                check_points, opts, regularisation, 1, certify=False,
@@ -1239,8 +1245,13 @@ def _interval_peaks(traj: PathTrajectory, path: JointPath, limits: Array, nodes:
     vals = (np.abs(Q[1] * sd) / limits[0],
             np.abs(Q[2] * sd**2 + Q[1] * sdd) / limits[1],
             np.abs(Q[3] * sd**3 + 3 * Q[2] * sd * sdd + Q[1] * sddd) / limits[2])
-    out = np.zeros((3, 3, N))
-    for i, val in enumerate(vals):
-        for j in range(3):
-            np.maximum.at(out[i, j], k, val[:, j])
+    # the sub-grid is (N, points) interval-major; the verify grid's k2 is sorted
+    n1 = k1.size
+    out = np.stack([val[:n1].reshape(N, len(frac), 3).max(axis=1).T for val in vals])
+    if k2.size:
+        first = np.flatnonzero(np.r_[True, k2[1:] != k2[:-1]])
+        idx = k2[first]
+        for i, val in enumerate(vals):
+            out[i][:, idx] = np.maximum(out[i][:, idx],
+                                        np.maximum.reduceat(val[n1:], first, axis=0).T)
     return out
