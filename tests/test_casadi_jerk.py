@@ -715,6 +715,28 @@ def test_duals_carried_to_a_finer_grid_have_its_shape(g2_plan):
     np.testing.assert_allclose(mg.sum(), lg.sum(), rtol=1e-12)
 
 
+def test_curvature_measure_resolves_every_piece_of_a_long_path(robot):
+    """The node placement's curvature measure per piece against a fine trapezoid rule
+    (4000 samples in each piece): within 2 % on every piece of a random 30-point path
+    (7.7 m, 16 mm blends whose |q‴| peaks within a fraction of a millimetre).  On the
+    uniform samples alone, 1.9 mm apart, a blend's measure was off by 78 %."""
+    from delta_opt.planners.casadi_jerk import _curvature_measure, _pieces, _stops
+    jp = waypoint_path(random_waypoints(robot, 30, seed=1, style="g2"), 0.002,
+                       "g2").joint_path(robot)
+    pieces = _pieces(jp, _stops(jp, "auto"))
+    assert jp.length > 5.0 and len(pieces) > 50
+    sf, c = _curvature_measure(jp, pieces)
+    got = np.diff(np.interp(pieces, sf, c))
+    want = []
+    for a, b in itertools.pairwise(pieces):
+        s = np.linspace(a, b, 4001)
+        Q = np.asarray(jp.derivatives(s))
+        n1 = np.linalg.norm(Q[1], axis=1)
+        d = np.linalg.norm(Q[2], axis=1) / n1 + np.sqrt(np.linalg.norm(Q[3], axis=1) / n1)
+        want.append(float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(s))))
+    np.testing.assert_allclose(got, want, rtol=0.02)
+
+
 def test_nodes_follow_where_the_time_still_changed(arc, arc_plan):
     from delta_opt.planners._casadi_warm import Profile
     from delta_opt.planners.casadi_jerk import _piece_times, _pieces, _place_nodes

@@ -166,6 +166,21 @@ _TARGET = 1.0 - 5e-4
 #: Measured on 9 benchmark and random paths: 0-30 % fewer iterations, durations
 #: 0.01-0.07 % longer
 _AIM = 1.0 - 1e-3
+#: samples of the curvature measure in every piece between breakpoints, besides 4001
+#: uniform ones over the path.  The uniform ones alone are 1.9 mm apart on a random
+#: 30-point path (7.7 m): its 16 mm blends got 8 samples, and the measure of a blend,
+#: whose |q'''| peaks within a fraction of a millimetre, was off by up to 78 % (11.8 %
+#: with 32 per piece, 1.1 % with 64, 0.6 % with 128, against 4000 per piece), so the
+#: nodes in it were placed almost evenly.  Measured with 64, adaptive grid, both
+#: versions alternated in one process: seven random 21-30-point g2 tasks of
+#: ``bench_random.py --max-points 30`` (seed 18, 22, 25, 27; irb360 19, 24, 27) took
+#: 34.7 + 27.1 s instead of 81.1 + 106.3 s (2.3x and 3.9x less), five of them converged
+#: one doubling earlier, durations -0.42 % to +0.10 %; 24 random-limit 3-10-point tasks
+#: (0.11-1.9 mm blends, tasks 0-11 of both presets) 44.0 s against 47.1 s in an earlier
+#: run, the same 23 of 24 converged; the 8 benchmark paths: the same grids, durations
+#: to 1e-4.  (With 128, irb360 random-limit task 6 did not converge; with 32 and 64 it
+#: did.)
+_MEASURE_PER_PIECE = 64
 #: node placement weights of (arc length, warm-start time, joint-path curvature);
 #: measured on the g2 Adept path: (1/2, 1/2, 0) needed grid 640 to converge to 0.5 %,
 #: these 160 (0.31784 s at 80, 0.31712 s at 160)
@@ -298,7 +313,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         certify rounds), ``solve_time`` [s] (whole call), ``grid``, ``stops`` [m],
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
         ``presolve_grid``, ``presolve_iterations``, ``presolve_fallback``: whether
-        IPOPT had to be restarted with the fallback solver), ``convergence`` (grids,
+        IPOPT had to be restarted with the fallback solver, ``presolve_ipopt_time`` [s]),
+        ``convergence`` (grids,
         durations [s], relative change, converged, the ``uncertified`` grids of the
         doubling whose certify loop stalled and which only warm-started the next, the
         ``resolved`` grids solved again from the next grid's optimum, the ``halved``
@@ -402,6 +418,8 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
             rows = getattr(warm, "_rows", None)
             warm_info["presolve_grid"] = coarse
             warm_info["presolve_iterations"] = warm.info.get("iterations", 0)
+            warm_info["presolve_ipopt_time"] = sum(sv["time"]
+                                                   for sv in warm.info.get("solves", []))
             warm_info["presolve_fallback"] = any("fallback_after" in sv
                                                  for sv in warm.info.get("solves", []))
         except SolverError:
@@ -577,9 +595,12 @@ def _piece_times(traj: PathTrajectory, pieces: Array) -> Array:
 def _curvature_measure(path: JointPath, pieces: Array) -> tuple[Array, Array]:
     """The samples sf of [0, length] (the pieces' ends among them) and the cumulative
     curvature measure c(sf) of :func:`_place_nodes`: a property of the path alone,
-    computed once per plan and shared by its grids."""
+    computed once per plan and shared by its grids.  The trapezoid rule runs on 4001
+    uniform samples and ``_MEASURE_PER_PIECE`` + 1 in every piece (see there)."""
     L = float(pieces[-1])
-    sf = np.unique(np.concatenate([np.linspace(0.0, L, 4001), pieces]))
+    fr = np.linspace(0.0, 1.0, _MEASURE_PER_PIECE + 1)[None, :]
+    inner = (pieces[:-1, None] + fr * np.diff(pieces)[:, None]).ravel()
+    sf = np.unique(np.concatenate([np.linspace(0.0, L, 4001), pieces, inner]))
     Q = np.asarray(path.derivatives(sf))
     n1 = np.maximum(np.linalg.norm(Q[1], axis=1), 1e-300)
     dens = np.linalg.norm(Q[2], axis=1) / n1 + np.sqrt(np.linalg.norm(Q[3], axis=1) / n1)
