@@ -21,8 +21,10 @@ blend tolerance, ``arc`` and ``g2`` blends) on both presets:
 
 Scaling: planning time vs the grid size (g2 Adept path, seed) and vs the number of
 waypoints (3 → 30, seeded ``random`` tasks, g2 blends, 12 intervals per piece), with
-the log-log slope.  Writes ``benchmarks/results/casadi_jerk.json``.  Timings are noisy
-on the shared machine (the load average is recorded): compare ratios from one run.
+the log-log slope, and the slopes of its two factors against the grid: IPOPT's
+iterations and its time per iteration (on the final grid).  Writes
+``benchmarks/results/casadi_jerk.json``.  Timings are noisy on the shared machine (the
+load average is recorded): compare ratios from one run.
 """
 
 from __future__ import annotations
@@ -173,9 +175,17 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
                 plan_toppra(jp, robot, grid=N)
                 tps = [_timed(lambda jp=jp, N=N: plan_toppra(jp, robot, grid=N))[1]
                        for _ in range(3)]
+                ws = tr.info["warm_start"]
+                ipopt = sum(sv["time"] for sv in tr.info["solves"])
                 row = {"n": n, "seed": seed, "grid": N, "one_way_s": tr.duration,
                        "cold_time_s": cold, "plan_time_s": warm, "ok": tr.verify(robot).ok,
                        "iterations": tr.info["iterations"],
+                       "certify_rounds": tr.info["certify_rounds"],
+                       "presolve_iterations": ws.get("presolve_iterations", 0),
+                       # IPOPT's time on grid N (of the run that measured ``cold``) per
+                       # iteration: the cost of one iteration, apart from their number
+                       "ipopt_time_s": ipopt + ws.get("presolve_ipopt_time", 0.0),
+                       "ms_per_iteration": 1e3 * ipopt / max(tr.info["iterations"], 1),
                        "toppra_time_s": statistics.median(tps),
                        "ratio_vs_toppra": warm / statistics.median(tps)}
             except DeltaOptError as exc:
@@ -183,7 +193,9 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
             rows.append(row)
             print(f"n={n:3d} seed {seed}: grid {N:5d} "
                   + (f"T={row['one_way_s']:.4f}  plan {row['plan_time_s'] * 1e3:.0f} ms "
-                     f"(cold {row['cold_time_s']:.2f} s), toppra "
+                     f"(cold {row['cold_time_s']:.2f} s; it {row['iterations']} + presolve "
+                     f"{row['presolve_iterations']}, {row['certify_rounds']} rounds, "
+                     f"{row['ms_per_iteration']:.1f} ms/it), toppra "
                      f"{row['toppra_time_s'] * 1e3:.1f} ms = {row['ratio_vs_toppra']:.1f}x"
                      if "one_way_s" in row
                      else row.get("error", "")), flush=True)
@@ -195,6 +207,11 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
     # the grid grows faster than the waypoints (12 intervals per piece, 2n - 3 pieces):
     # the slope against the grid is the one to compare with linear growth in size
     med_n = {n: statistics.median([r["grid"] for r in good if r["n"] == n]) for n in med}
+    # where the growth comes from: the cost of an iteration, and the number of them
+    med_it = {n: statistics.median([r["iterations"] for r in good if r["n"] == n])
+              for n in med}
+    med_ms = {n: statistics.median([r["ms_per_iteration"] for r in good if r["n"] == n])
+              for n in med}
     return {"style": "g2", "intervals_per_piece": per_piece, "rows": rows,
             "median_plan_time_s": med, "median_toppra_time_s": med_tp,
             "slope_vs_waypoints": _slope(list(med), list(med.values())) if len(med) > 1
@@ -205,7 +222,13 @@ def bench_waypoint_scaling(robot: DeltaRobot, counts: list[int], seeds: list[int
             "slope_vs_grid": _slope(list(med_n.values()), list(med.values()))
             if len(med) > 1 else math.nan,
             "toppra_slope_vs_grid": _slope(list(med_n.values()), list(med_tp.values()))
-            if len(med_tp) > 1 else math.nan}
+            if len(med_tp) > 1 else math.nan,
+            "median_iterations": med_it, "median_ms_per_iteration": med_ms,
+            "iterations_slope_vs_grid": _slope(list(med_n.values()), list(med_it.values()))
+            if len(med) > 1 else math.nan,
+            "ms_per_iteration_slope_vs_grid": _slope(list(med_n.values()),
+                                                     list(med_ms.values()))
+            if len(med) > 1 else math.nan}
 
 
 def main() -> None:
@@ -249,6 +272,10 @@ def main() -> None:
             "grid_slope": grid_scaling["slope_plan_time"],
             "waypoint_slope": wp_scaling["slope_vs_waypoints"],
             "waypoint_slope_toppra": wp_scaling["toppra_slope_vs_waypoints"],
+            "waypoint_slope_vs_grid": wp_scaling["slope_vs_grid"],
+            "waypoint_iterations_slope_vs_grid": wp_scaling["iterations_slope_vs_grid"],
+            "waypoint_ms_per_iteration_slope_vs_grid":
+                wp_scaling["ms_per_iteration_slope_vs_grid"],
         },
         "wall_time_s": time.perf_counter() - t0,
     }

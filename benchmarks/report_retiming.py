@@ -121,13 +121,17 @@ def scaling(cj: dict[str, Any]) -> list[str]:
                f"TOPP-RA {g['slope_toppra_time']:.2f}.")
     w = cj["waypoint_scaling"]
     out.append("")
-    out.append("| waypoints | grid (12 per piece) | CasADi [ms] (median of 2 paths) | TOPP-RA [ms] |")
-    out.append("|---|---|---|---|")
+    factors = "median_iterations" in w
+    out.append("| waypoints | grid (12 per piece) | CasADi [ms] (median of 2 paths) | TOPP-RA [ms] |"
+               + (" CasADi iterations | ms per iteration |" if factors else ""))
+    out.append("|---|---|---|---|" + ("---|---|" if factors else ""))
     tp = w.get("median_toppra_time_s", {})
     for n, t in w["median_plan_time_s"].items():
         grids = sorted({r["grid"] for r in w["rows"] if str(r["n"]) == str(n)})
         tps = f"{1e3 * tp[n]:.1f}" if n in tp else "—"
-        out.append(f"| {n} | {', '.join(map(str, grids))} | {1e3 * t:.0f} | {tps} |")
+        extra = (f" {w['median_iterations'][n]:.0f} | {w['median_ms_per_iteration'][n]:.1f} |"
+                 if factors else "")
+        out.append(f"| {n} | {', '.join(map(str, grids))} | {1e3 * t:.0f} | {tps} |" + extra)
     out.append("")
     line = f"Log-log slope with the number of waypoints: CasADi {w['slope_vs_waypoints']:.2f}"
     if "toppra_slope_vs_waypoints" in w:
@@ -139,6 +143,11 @@ def scaling(cj: dict[str, Any]) -> list[str]:
                    f"{max(w['median_grid'].values()):.0f} intervals): against the grid, the "
                    f"slope is CasADi {w['slope_vs_grid']:.2f}, TOPP-RA "
                    f"{w['toppra_slope_vs_grid']:.2f}.")
+    if factors:
+        out.append(f"CasADi's two factors against the grid: the time per IPOPT iteration "
+                   f"(on the final grid) {w['ms_per_iteration_slope_vs_grid']:.2f}, the number "
+                   f"of iterations (its certify rounds summed; presolve not counted) "
+                   f"{w['iterations_slope_vs_grid']:.2f}.")
     return out
 
 
