@@ -375,10 +375,11 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
     pieces = _pieces(path, stop_s)
     presolve = grid is not None and grid >= 4 * _PRESOLVE_MIN
     coarse = max(_grid_size(grid // 4), 2 * (len(pieces) - 1)) if presolve else 0
-    # TOPP-RA on the fine grid, also where it only starts the coarse presolve: on its
-    # grid (measured on the random 20-30-point tasks of bench_casadi_jerk's scaling, 12
-    # intervals per piece: 75-180 instead of 50-55 presolve iterations, 1.1-1.5x the
-    # planning time, optima 0.3-0.6 % slower; on the 8 benchmark paths 0.89-1.07x)
+    # TOPP-RA on the fine grid, also when it only starts the coarse presolve (on the
+    # presolve's grid instead, the random 20-30-point tasks of bench_casadi_jerk's
+    # scaling, 12 intervals per piece, took 75-180 instead of 50-55 presolve iterations,
+    # 1.1-1.5x the planning time, and ended in optima 0.3-0.6 % slower; the 8 benchmark
+    # paths 0.89-1.07x)
     prof = toppra_profile(path, robot, stop_s, grid=max(100, grid or initial_grid))
     warm_info = {"method": "toppra", "duration": prof.duration,
                  "time": time.perf_counter() - t0}
