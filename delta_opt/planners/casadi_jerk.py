@@ -72,7 +72,7 @@ out slower by ``rtol`` or more, it is solved again on the coarser grid's nodes w
 every interval halved, whose start is the coarser optimum exactly (``halved``; the
 re-placed nodes' start breaks the limits where a new interval straddles an old node,
 and the stretch that fits it can send a cold solve to a slower optimum).  The doubling
-goes up to 128 intervals per piece (at least 2048): a tight blend needs as many
+goes up to 128 intervals per piece (at least 4096): a tight blend needs as many
 intervals on a long path as on a short one.  An explicit ``grid`` ≥ 160 is
 warm-started from an (uncertified) solve on a 4x coarser grid (measured on the g2 Adept
 path at N = 640: 40 instead of 119 IPOPT iterations, planning time 8.4 s → 2.7 s).
@@ -221,10 +221,15 @@ _H_FLOOR = 0.5
 #: grid: 65 instead of 38 iterations on a 20-point random path) keeps 0.1
 _TOPPRA_MU_INIT = 1e-4
 _TOPPRA_MU_RHO = 1.25
-#: the largest grid of the doubling is at least this (2048 lets every start of the size
-#: ladder double at least five times; measured on random 10-point ``irb360`` paths: two
-#: of 100 still changed by 0.52-0.56 % at 768-896 intervals) ...
-_MAX_GRID = 2048
+#: the largest grid of the doubling is at least this: 4096 lets every start of the size
+#: ladder (40-112 intervals on the paths of bench_random) double at least five times.
+#: Measured: random 10-point ``irb360`` paths, two of 100 still changed by 0.52-0.56 %
+#: at 768-896 intervals; random-limit task 6 of ``bench_random.py`` (seed, 9 points,
+#: 0.15 mm blends), whose durations converge at first order (3.8, 2.0, 1.1, 0.57 % per
+#: doubling from 96), ended at 1536 (the next grid above 2048) and converges at 3072
+#: (0.21 %, 14.8 s in all).  The cap only matters for a doubling that has not
+#: converged by then: a task that converged under the old cap plans as before ...
+_MAX_GRID = 4096
 #: ... and this many intervals per piece between breakpoints: the tight blends of long
 #: paths need as many intervals each as those of short ones.  Measured on the random
 #: g2 tasks of 3-30 points (``bench_random.py --max-points 30 --tasks 28``): with 2048
@@ -289,7 +294,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         First grid of the doubling (at least 6 intervals per piece are used).
     max_grid : int, optional
         Largest grid of the doubling.  ``None``: 128 intervals per piece between
-        breakpoints, at least 2048 (:data:`_MAX_GRID`, :data:`_MAX_PER_PIECE`).
+        breakpoints, at least 4096 (:data:`_MAX_GRID`, :data:`_MAX_PER_PIECE`).
     check_points : int
         Interior anchors per interval where the limits are imposed in the NLP (the
         result is certified on the dense grid regardless).  1 was the fastest measured:
