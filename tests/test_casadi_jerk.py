@@ -579,6 +579,73 @@ def test_the_finishing_stretch_holds_the_limits_the_dense_grid_sees(arc, robot,
     assert real(*head, r) is None
 
 
+@pytest.fixture(scope="module")
+def small64(small, robot):
+    """The small corner on 64 intervals: its second certify round breaks the jerk limit
+    between check points on a few intervals, which a local warp fixes for less than
+    the stretch of the whole (single) phase."""
+    return plan_casadi_jerk(small, robot, grid=64)
+
+
+def test_a_certify_round_can_end_with_a_local_warp(small, small64, robot, monkeypatch):
+    """Where a few intervals break a limit between check points by little, the optimum
+    is slowed down only around them (a time warp): certified, at most ``_FINISH_COST``
+    and less than the uniform stretch of their phase longer than that optimum.  Without
+    warps the planner finishes otherwise, in a duration as close."""
+    import delta_opt.planners.casadi_jerk as cj
+    info = small64.info
+    assert info["finish_warp"] > 1.0 and info["finish_width"] > 0.0
+    assert 0.0 < info["finish_cost"] <= cj._FINISH_COST
+    assert info["relaxation_gap"] >= info["finish_cost"]
+    assert "finish_stretch" not in info
+    assert small64.verify(robot).ok
+    monkeypatch.setattr(cj, "_WARP_WIDTHS", ())
+    again = cj.plan_casadi_jerk(small, robot, grid=64)
+    assert "finish_warp" not in again.info and again.verify(robot).ok
+    assert again.info["iterations"] >= info["iterations"]
+    assert abs(small64.duration / again.duration - 1.0) < 2 * cj._FINISH_COST
+
+
+def test_a_uniform_warp_is_the_uniform_stretch(small, robot, monkeypatch):
+    """With the same need on every interval the warp's ρ is constant, ρ̇ = 0, and the
+    refitted quartics are the optimum's slowed down by ρ exactly (h·ρ, s⃛/ρ³, s⁗/ρ⁴,
+    ṡ/ρ, s̈/ρ²)."""
+    import delta_opt.planners.casadi_jerk as cj
+    seen = []
+    real = cj._finish_by_warp
+    monkeypatch.setattr(cj, "_finish_by_warp", lambda *a: seen.append(a) or real(*a))
+    cj.plan_casadi_jerk(small, robot, grid=64)
+    assert seen
+    _, _, _, _, nodes, x, sc, lay, stop_mask, _, _ = seen[-1]
+    rho = 1.003
+    warped = cj._warped(x, sc, lay, nodes, stop_mask, np.full(lay.N, rho), 0.05)
+    for got, want in zip(cj._physical(warped, sc, lay),
+                         cj._physical(cj._stretched(x, sc, lay, rho), sc, lay)):
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    assert cj._warped(x, sc, lay, nodes, stop_mask, np.ones(lay.N), 0.05) is x
+
+
+def test_the_finishing_warp_holds_the_limits_the_dense_grid_sees(small, robot,
+                                                                 monkeypatch):
+    """Handed ratios that underestimate the violations, the warp returns a trajectory
+    that verifies, or none; never one that breaks a limit; none where it would cost
+    more than allowed."""
+    import delta_opt.planners.casadi_jerk as cj
+    seen = []
+    real = cj._finish_by_warp
+    monkeypatch.setattr(cj, "_finish_by_warp", lambda *a: seen.append(a) or real(*a))
+    cj.plan_casadi_jerk(small, robot, grid=64)
+    *head, r, max_cost = seen[-1]
+    outs = [real(*head, given, max_cost) for given in
+            (r, np.where(r > 1.0, 1.0 + (r - 1.0) / 2, r), np.where(r > 1.0, 1.0 + 1e-7, r))]
+    assert outs[0] is not None
+    for out in outs:
+        if out is not None:
+            assert out.verify(robot).ok
+            assert out.info["finish_cost"] < max_cost
+    assert real(*head, r, 1e-9) is None
+
+
 def test_cold_solves_from_toppra_start_with_a_low_barrier(small, robot, monkeypatch):
     """The presolve (and the doubling's first grid) starts from TOPP-RA with IPOPT's
     μ_init = _TOPPRA_MU_INIT where that start needed a stretch ρ ≤ _TOPPRA_MU_RHO; a
