@@ -39,10 +39,7 @@ motion by at most ``_FINISH_COST`` = 0.02 % (rtol/25 for the default ``rtol``), 
 stretched optimum is the result instead of another re-solve (:func:`_finish_by_stretch`;
 measured on the 8 benchmark paths at their converged grids, both versions alternated in
 one process: 0.88-0.93x the planning time on three of the four arc paths, where the last
-round's excess is small, durations -0.03 % to +0.01 %).  Before that, where it costs
-less, the optimum is slowed down only around the intervals that break a limit, by a time
-warp with raised-cosine ramps (:func:`_finish_by_warp`): on a g2 path, one phase, the
-uniform stretch slows down the whole motion for one excess.
+round's excess is small, durations -0.03 % to +0.01 %).
 The check is never loosened: the returned trajectory passes ``traj.verify(robot)``.
 
 *Stops.*  Where q' or q'' jumps across a breakpoint of the path (the ends of a tangent
@@ -337,9 +334,7 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``build_time`` [s] (NLP construction, 0 when cached), ``verify`` (worst ratios),
         and where the last certify round ended with a time stretch of the phases that
         broke a limit instead of a re-solve, ``finish_stretch`` (largest ρ) and
-        ``finish_cost`` (the relative lengthening it cost), or with a local time warp
-        around the intervals that broke one, ``finish_warp`` (largest ρ),
-        ``finish_width`` (its ramps [s]) and ``finish_cost``.
+        ``finish_cost`` (the relative lengthening it cost).
 
     Raises
     ------
@@ -1016,15 +1011,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             else:
                 r = _interval_ratios(traj, path, limits, nodes, x, sc, lay, dense=True)
         if done is None and _FINISH_COST > 0 and r.max() > 1.0:
-            # slowed down around the breaks, where that costs less than slowing down
-            # their phases; else their phases
-            h_k = lay.split(x)[0] * sc[0]
-            cost_p = float(np.dot(_phase_rho(r, stop_mask) - 1.0, h_k) / h_k.sum())
-            done = _finish_by_warp(traj, path, robot, limits, nodes, x, sc, lay, stop_mask,
-                                   r, min(_FINISH_COST, cost_p))
-            if done is None:
-                done = _finish_by_stretch(traj, path, robot, limits, nodes, x, sc, lay,
-                                          stop_mask, r)
+            done = _finish_by_stretch(traj, path, robot, limits, nodes, x, sc, lay,
+                                      stop_mask, r)
             worst = None if done is None else done.info["verify"]
         if done is not None:
             done.info.update({
@@ -1188,108 +1176,6 @@ def _phase_stretched(x: Array, lay: nlp.Layout, rho: Array) -> Array:
     return lay.join(h * rho, u / rho**3, w / rho**4, v / rn, a / rn**2, phi)
 
 
-#: the finishing warp's ramp widths, in units of the robot's longest elementary ramp time
-#: max_j(A_j/J_j, V_j/A_j) (53 ms on the seed preset, 40 ms on the irb360), narrowest
-#: first (a warp costs about its ρ − 1 times its width per bump).  On the seed
-#: ``waypoints`` arc path's second round a width of 0.05 s broke the jerk limit at the
-#: ramps by 1.3 %, 0.15 s held.  Measured with and without the warp, alternated in one
-#: process, three runs each: the ten 3-30-point paths of bench_casadi_jerk's waypoint
-#: scaling (seed, 12 intervals per piece) 7.9 s instead of 8.5 s in all, five of the six
-#: 10-30-point ones 1-3 certify rounds fewer (0.80-0.95x their time), durations -0.016 %
-#: to +0.009 %; of the 8 benchmark paths at their grids the two g2 ``waypoints`` paths
-#: one round fewer (0.84x, 0.95x; durations +0.002 %, +0.006 %), the other six the same
-#: plans (the arc paths keep their cheaper phase stretches)
-_WARP_WIDTHS = (1.0, 2.0, 4.0)
-
-
-def _warped(x: Array, sc: Array, lay: nlp.Layout, nodes: Array,
-            stop_mask: NDArray[np.bool_], need: Array, width: float) -> Array:
-    """The scaled variables of the law slowed down in time only around the intervals
-    that need it: a time warp dτ = ρ(t) dt with ρ ≥ ``need[k]`` over interval k, falling
-    to 1 along a raised cosine of ``width`` [s] on either side (the largest of these
-    bumps where they overlap).  At the nodes the warped law has ṡ/ρ and
-    s̈/ρ² − ṡρ̇/ρ³; each interval's h, s⃛, s⁗ are refitted to them as for a sampled start
-    (:func:`_hermite_durations`, :func:`_continuity_jerk`), so the result is again a
-    piecewise quartic on these nodes with ṡ and s̈ continuous; its limits are checked
-    by the caller.  The anchors' time fractions are left as they are."""
-    k = np.flatnonzero(need > 1.0)
-    if k.size == 0:
-        return x
-    h, _, _, v, a = _physical(x, sc, lay)
-    t = np.concatenate([[0.0], np.cumsum(h)])
-    # time from each bump's plateau (interval k) to every node, in units of the width
-    d = np.maximum(np.maximum(t[k, None] - t[None, :], t[None, :] - t[k + 1, None]), 0.0)
-    bump = 0.5 * (1.0 + np.cos(np.pi * np.minimum(d / width, 1.0)))
-    rho = 1.0 + ((need[k] - 1.0)[:, None] * bump).max(axis=0)
-    drho = np.gradient(rho, t)
-    vn = v / rho
-    an = a / rho**2 - v * drho / rho**3
-    vn[stop_mask] = 0.0
-    an[stop_mask] = 0.0
-    hn = _hermite_durations(np.diff(nodes), vn, an, h * 0.5 * (rho[:-1] + rho[1:]),
-                            1e-12 * t[-1])
-    un, wn = _continuity_jerk(hn, vn, an)
-    return lay.join(hn / sc[0], un / sc[3], wn * sc[0] / sc[3], vn / sc[1], an / sc[2],
-                    lay.split(x)[5])
-
-
-def _stretch_need(r: Array, where: Array) -> Array:
-    """Per interval, the time stretch ρ that brings its ratios r (3, N) to
-    1 − ``_FINISH_MARGIN`` (ρ, ρ², ρ³ for velocity, acceleration, jerk) where ``where``,
-    else 1."""
-    aim = 1.0 - _FINISH_MARGIN
-    need = np.maximum.reduce([np.ones(r.shape[1]), r[0] / aim, np.sqrt(r[1] / aim),
-                              np.cbrt(r[2] / aim)])
-    return np.where(where, need, 1.0)
-
-
-def _finish_by_warp(traj: PathTrajectory, path: JointPath, robot: Any, limits: Array,
-                    nodes: Array, x: Array, sc: Array, lay: nlp.Layout,
-                    stop_mask: NDArray[np.bool_], r: Array,
-                    max_cost: float) -> PathTrajectory | None:
-    """The optimum ``traj`` slowed down only around the intervals whose ratios ``r``
-    (3, N) break a limit (:func:`_warped`), when that lengthens the motion by less than
-    ``max_cost`` and the result is certified (sub-grid, then the dense verify grid).
-    The ramps widen (``_WARP_WIDTHS``) where a narrower one breaks a limit itself (its
-    ρ̇ and ρ̈ add acceleration and jerk where the optimum has no slack); at each width
-    the need is raised once where the warped law still breaks a limit.  None: too
-    costly, or not certified."""
-    scale = float(np.max(np.maximum(limits[1] / limits[2], limits[0] / limits[1])))
-    T = traj.duration
-    for factor in _WARP_WIDTHS:
-        need = _stretch_need(r, r.max(axis=0) > 1.0)
-        for _ in range(2):
-            xs = _warped(x, sc, lay, nodes, stop_mask, need, factor * scale)
-            out = _try_traj(path, nodes, xs, sc, lay)
-            if out is None:
-                break
-            cost = out.duration / T - 1.0
-            if cost >= max_cost:
-                return None                   # a wider ramp costs more still
-            r2 = _interval_ratios(out, path, limits, nodes, xs, sc, lay, dense=False)
-            if r2.max() <= 1.0:
-                rep = out.verify(robot)
-                if rep.ok:
-                    out._duals = traj._duals  # type: ignore[attr-defined]
-                    out._rows = traj._rows  # type: ignore[attr-defined]
-                    out.info.update({"verify": rep.worst, "finish_warp": float(need.max()),
-                                     "finish_width": factor * scale, "finish_cost": cost})
-                    return out
-                r2 = _interval_ratios(out, path, limits, nodes, xs, sc, lay, dense=True)
-            need = need * _stretch_need(r2, r2.max(axis=0) > 1.0)
-    return None
-
-
-def _phase_rho(r: Array, stop_mask: NDArray[np.bool_]) -> Array:
-    """(N,) the uniform time stretch of each interval's phase (between stops) that
-    brings the worst ratios ``r`` (3, N) of the phase to 1 − ``_FINISH_MARGIN``."""
-    N = r.shape[1]
-    phase = np.concatenate([[0], np.cumsum(stop_mask[1:N])])
-    rho_p = np.ones(int(phase[-1]) + 1)
-    np.maximum.at(rho_p, phase, _stretch_need(r, np.ones(N, dtype=bool)))
-    return rho_p[phase]
-
-
 def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits: Array,
                        nodes: Array, x: Array, sc: Array, lay: nlp.Layout,
                        stop_mask: NDArray[np.bool_], r: Array) -> PathTrajectory | None:
@@ -1302,9 +1188,15 @@ def _finish_by_stretch(traj: PathTrajectory, path: JointPath, robot: Any, limits
     by the ratios it then has on the sub-grid, or on the sub-grid and the dense grid.
     None: too costly, or not certified."""
     h = lay.split(x)[0] * sc[0]
+    phase = np.concatenate([[0], np.cumsum(stop_mask[1:lay.N])])
     rho = np.ones(lay.N)
+    aim = 1.0 - _FINISH_MARGIN
     for attempt in range(2):
-        rho = rho * _phase_rho(r, stop_mask)
+        need = np.maximum.reduce([np.ones(lay.N), r[0] / aim, np.sqrt(r[1] / aim),
+                                  np.cbrt(r[2] / aim)])
+        rho_p = np.ones(int(phase[-1]) + 1)
+        np.maximum.at(rho_p, phase, need)
+        rho = rho * rho_p[phase]
         cost = float(np.dot(rho - 1.0, h) / h.sum())
         if cost > _FINISH_COST:
             return None
