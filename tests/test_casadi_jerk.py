@@ -169,7 +169,7 @@ def test_largest_grid_grows_with_the_pieces():
     4096): long paths' tight blends need as many intervals each as short paths' (15-30-
     point random tasks converged at 52-119 per piece, none by 2048 intervals)."""
     from delta_opt.planners.casadi_jerk import _default_max_grid, _grid_size
-    assert _default_max_grid(3, 40) == 4096           # short paths: six doublings from 64
+    assert _default_max_grid(3, 40) == 4096           # short paths: 40 ... 2560
     assert _default_max_grid(15, 40) == 4096          # 9 points: 96 ... 3072
     assert _default_max_grid(57, 40) == _grid_size(128 * 57) == 8192   # 30 points, g2
     assert _default_max_grid(17, 40) == 4096          # 10 points: 112 ... 3584
