@@ -231,6 +231,13 @@ def run_adept(robot: "DeltaRobot", methods: Iterable[str] | None = None, rho: fl
     return out
 
 
+def _clearance_mm(c: float) -> float:
+    """The clearance as printed: round-off at a point that lies on a keep-out face (the
+    Adept task's pick and place points: −1.4·10⁻¹³ mm) is 0, not "-0.000"; anything
+    below −10⁻⁹ mm keeps its sign."""
+    return 0.0 if abs(c) < 1e-9 else c
+
+
 def format_table(results: list[MethodResult], robot_name: str = "") -> str:
     """A Markdown table of the results."""
     def f(x: Any, fmt: str) -> str:
@@ -244,8 +251,8 @@ def format_table(results: list[MethodResult], robot_name: str = "") -> str:
             lines.append(f"| {r.name} | {r.variant} | — | — | — | — | — | — | — | — | no | "
                          f"{r.error[:80]} |")
             continue
-        dev = (f"clear {r.clearance_mm:+.3f}" if r.clearance_mm is not None else
-               f(r.path_deviation_mm, ".3f"))
+        dev = (f"clear {_clearance_mm(r.clearance_mm):+.3f}" if r.clearance_mm is not None
+               else f(r.path_deviation_mm, ".3f"))
         jr = "unbounded" if r.jerk_ratio is None else f"{r.jerk_ratio:.3f}"
         ver = "yes" if r.verified else ("v,a only" if r.verified_va else "no")
         lines.append(f"| {r.name} | {r.variant} | {r.one_way:.4f} | {r.cycle:.4f} | "

@@ -250,6 +250,23 @@ def test_method_result_says_v_a_only_for_an_unbounded_jerk_by_design():
     assert "| v,a only |" in rows[0] and "| no |" in rows[1]
 
 
+def test_clearance_round_off_on_a_face_prints_as_zero():
+    """The Adept keep-out task's pick and place points lie on the box's faces: the
+    clearance there is 0 up to round-off and prints "+0.000"; a real intrusion, however
+    small, keeps its sign."""
+    from delta_opt.compare import MethodResult, format_table
+    kw = dict(name="OCP free path", variant="adept-keepout", family="ocp", one_way=0.254,
+              cycle=0.508, picks_per_minute=118.1, planning_time_ms=130.0,
+              velocity_ratio=1.0, acceleration_ratio=1.0, jerk_ratio=1.0, verified=True,
+              status="Solve_Succeeded")
+    rows = format_table([MethodResult(clearance_mm=-1.4e-13, **kw),
+                         MethodResult(clearance_mm=-4e-4, **kw),
+                         MethodResult(clearance_mm=0.0123, **kw)]).splitlines()[2:]
+    assert "| clear +0.000 |" in rows[0]
+    assert "| clear -0.000 |" in rows[1]
+    assert "| clear +0.012 |" in rows[2]
+
+
 def test_method_result_bar_carries_the_v_a_only_verdict():
     """The bar of a method without a jerk limit whose v and a hold says "v, a only" in
     every comparison plot (the Adept command's and the benchmark suite's alike)."""
