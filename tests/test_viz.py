@@ -255,10 +255,10 @@ def test_clearance_round_off_on_a_face_prints_as_zero():
     clearance there is 0 up to round-off and prints "+0.000"; a real intrusion, however
     small, keeps its sign."""
     from delta_opt.compare import MethodResult, format_table
-    kw = dict(name="OCP free path", variant="adept-keepout", family="ocp", one_way=0.254,
-              cycle=0.508, picks_per_minute=118.1, planning_time_ms=130.0,
-              velocity_ratio=1.0, acceleration_ratio=1.0, jerk_ratio=1.0, verified=True,
-              status="Solve_Succeeded")
+    kw = {"name": "OCP free path", "variant": "adept-keepout", "family": "ocp",
+          "one_way": 0.254, "cycle": 0.508, "picks_per_minute": 118.1,
+          "planning_time_ms": 130.0, "velocity_ratio": 1.0, "acceleration_ratio": 1.0,
+          "jerk_ratio": 1.0, "verified": True, "status": "Solve_Succeeded"}
     rows = format_table([MethodResult(clearance_mm=-1.4e-13, **kw),
                          MethodResult(clearance_mm=-4e-4, **kw),
                          MethodResult(clearance_mm=0.0123, **kw)]).splitlines()[2:]
