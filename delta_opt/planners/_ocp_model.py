@@ -61,6 +61,11 @@ FACES: dict[str, tuple[int, int]] = {"x-": (0, -1), "x+": (0, 1), "y-": (1, -1),
 #: limits used inside the NLP, relative to the robot's: a 1 ppm allowance for IPOPT's
 #: bound relaxation (``bound_relax_factor`` 1e-8) and round-off, not a tuning margin
 LIMIT_SCALE = 1.0 - 1e-6
+#: the keep-out faces inside the NLP are pushed out by this much [m] at every point but
+#: the fixed ends, for the same reason: at an active face IPOPT's optimum lay 1 nm inside
+#: the box (the Adept keep-out task on both presets: clearance −1.0e-9 m on the dense
+#: grid, printed "clear -0.000"); the optimum moves by about 1e-5 of its duration
+KEEPOUT_ALLOWANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -311,7 +316,7 @@ def bounds(nlp: BuiltNLP, robot: DeltaRobot, phases: tuple[Phase, ...], q_start:
     if len(L.hs_rows):
         vals = np.array([phases[p].halfspaces[j].sense * phases[p].halfspaces[j].value
                          for p, j in zip(L.hs_phase, L.hs_index)])
-        lbg[L.hs_rows] = vals + margin * L.point_interior[L.hs_point]
+        lbg[L.hs_rows] = vals + (KEEPOUT_ALLOWANCE + margin) * L.point_interior[L.hs_point]
     for (rx, ry), p in zip(L.lat_rows, L.lat_phase):
         x, y = phases[p].lateral  # type: ignore[misc]
         lbg[rx], ubg[rx] = x - lateral_tolerance, x + lateral_tolerance
