@@ -92,6 +92,23 @@ def test_keepout_dense_and_active(seed, adept):
     assert z.max() >= seed.adept_z + 0.025 - 1e-9
 
 
+def test_keepout_held_at_the_active_face(seed, adept):
+    """Where the optimum rides a face of the box, it stays outside by the allowance
+    (``KEEPOUT_ALLOWANCE``) rather than at IPOPT's tolerance inside it (1 nm before);
+    the only points at the box are the pick and place, which lie on its faces."""
+    from delta_opt.planners._ocp_model import KEEPOUT_ALLOWANCE
+    task, traj = adept
+    t = traj.dense_times(50_000.0)
+    c = task.clearance(seed.fk(traj(t, 0)))
+    ends = (t == 0.0) | (t == traj.duration)
+    assert np.all(np.abs(c[ends]) < 1e-12)
+    assert c[~ends].min() > 0.0
+    # the face is active: the closest interior points come within 10x the allowance
+    # (samples next to the ends excluded: they leave the face at the pick and place)
+    away = (t > 0.01 * traj.duration) & (t < 0.99 * traj.duration)
+    assert 0.5 * KEEPOUT_ALLOWANCE < c[away].min() < 10 * KEEPOUT_ALLOWANCE
+
+
 def test_rest_and_exact_endpoints(seed, adept):
     task, traj = adept
     T = traj.duration
