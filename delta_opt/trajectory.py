@@ -138,7 +138,8 @@ class DensePeaks:
         ``n`` points, then the ``m`` breakpoints, then ε before and after each)."""
         hi, lo, t_hi, t_lo = _peaks(t, E)
         nonfinite = ~(np.isfinite(hi) & np.isfinite(lo)).all(axis=1)
-        return cls(hi=hi, lo=lo, t_hi=t_hi, t_lo=t_lo, inner=t[n:n + m], centre=E[:, n:n + m], left=E[:, n + m:n + 2 * m],
+        return cls(hi=hi, lo=lo, t_hi=t_hi, t_lo=t_lo, inner=t[n:n + m],
+                   centre=E[:, n:n + m], left=E[:, n + m:n + 2 * m],
                    right=E[:, n + 2 * m:n + 3 * m], ends=E[:, [0, n - 1]],
                    duration=float(t[n - 1]), samples=len(t), nonfinite=nonfinite)
 

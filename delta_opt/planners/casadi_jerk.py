@@ -319,9 +319,9 @@ def plan_casadi_jerk(path: JointPath, robot: Any, *, grid: int | None = None,
         ``warm_start`` (method, duration [s], time [s], and for a fine explicit grid
         ``presolve_grid``, ``presolve_iterations``, ``presolve_fallback``: whether
         IPOPT had to be restarted with the fallback solver, ``presolve_ipopt_time`` [s]),
-        ``convergence`` (grids,
-        durations [s], relative change, converged, the ``uncertified`` grids of the
-        doubling whose certify loop stalled and which only warm-started the next, the
+        ``convergence`` (grids, durations [s], relative change, converged, the
+        ``uncertified`` grids of the doubling whose certify loop stalled and which only
+        warm-started the next, the
         ``resolved`` grids solved again from the next grid's optimum, the ``halved``
         grids solved again on the previous grid's nodes with every interval halved, and
         ``max_grid``),
