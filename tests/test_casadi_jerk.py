@@ -1175,3 +1175,45 @@ def test_an_ipopt_failure_in_a_later_certify_round_moves_the_doubling_on(small, 
     conv = traj.info["convergence"]
     assert conv["uncertified"] == [first] and first not in conv["grids"]
     assert conv["converged"] and traj.verify(robot).ok
+
+
+def test_node_rows_take_the_tighter_factor_of_the_intervals_meeting_there():
+    """ṡ and s̈ are continuous: node k ends interval k − 1 and starts interval k, and its
+    velocity bound and acceleration rows (interval k's) take the smaller of the two
+    intervals' factors; the anchors and every jerk row keep their own interval's."""
+    from delta_opt.planners import _casadi_nlp as nlp
+    from delta_opt.planners.casadi_jerk import _node_factors
+    f = np.ones((3, 4))
+    f[1, 1] = 0.9          # acceleration of interval 1 (its end is node 2)
+    f[0, 2] = 0.8          # velocity of interval 2 (nodes 2 and 3)
+    f[2, 0] = 0.7          # jerk of interval 0
+    fn = _node_factors(f)
+    np.testing.assert_array_equal(fn[0], [1.0, 1.0, 0.8, 0.8])
+    np.testing.assert_array_equal(fn[1], [1.0, 0.9, 0.9, 1.0])
+    lay = nlp.Layout(N=4, m=1)
+    lbg, ubg = lay.g_bounds(*f, ca_node=fn[1])
+    groups = np.tile(lay.row_groups(), 4).reshape(4, lay.ng)
+    ub = ubg.reshape(4, lay.ng)
+    acc = np.flatnonzero((groups[0] >= 1) & (groups[0] <= 3))
+    node_rows, anchor_rows = acc[:3], acc[3:]          # 0⁺ first, then the anchor
+    np.testing.assert_array_equal(ub[:, node_rows][:, 0], [1.0, 0.9, 0.9, 1.0])
+    np.testing.assert_array_equal(ub[:, anchor_rows][:, 0], [1.0, 0.9, 1.0, 1.0])
+    jerk = (groups >= 4) & (groups <= 6)
+    np.testing.assert_array_equal(ub[jerk].reshape(4, -1)[:, 0], [0.7, 1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(lbg.reshape(4, lay.ng)[jerk].reshape(4, -1)[:, 0],
+                                  [-0.7, -1.0, -1.0, -1.0])
+
+
+def test_regression_a_tightened_interval_reaches_its_end_node(robot):
+    """An acceleration peak just before a node is bounded by that node's row, which
+    belongs to the next interval.  When the certification tightened only the interval
+    that broke the limit, its end stayed at the old bound and γ doubled round after
+    round: this random 10-point g2 path at 12 intervals per piece took 6 certify rounds
+    (the same intervals' acceleration hit again in rounds 2-5); with the tightening
+    reaching the node, 3."""
+    pts = random_waypoints(robot, 10, seed=2, style="g2")
+    jp = waypoint_path(pts, 0.002, "g2").joint_path(robot)
+    N = 12 * (len(np.unique(jp.breakpoints)) - 1)
+    traj = plan_casadi_jerk(jp, robot, grid=N)
+    assert traj.info["certify_rounds"] <= 4
+    assert traj.verify(robot).ok

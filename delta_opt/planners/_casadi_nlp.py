@@ -185,17 +185,22 @@ class Layout:
     def join(self, h: Array, u: Array, w: Array, v: Array, a: Array, phi: Array) -> Array:
         return np.concatenate([h, u, w, v, a, np.ravel(phi)])
 
-    def g_bounds(self, cv: Array, ca: Array, cj: Array) -> tuple[Array, Array]:
-        """lbg, ubg for per-interval limit factors (N,) of velocity, acceleration, jerk."""
+    def g_bounds(self, cv: Array, ca: Array, cj: Array,
+                 ca_node: Array | None = None) -> tuple[Array, Array]:
+        """lbg, ubg for per-interval limit factors (N,) of velocity, acceleration, jerk;
+        ``ca_node`` (N,): the acceleration factor at each interval's start node, if not
+        ``ca``."""
         N, m = self.N, self.m
+        ca_node = ca if ca_node is None else ca_node
         lo = [np.zeros((3 + m, N))]
         hi = [np.zeros((3 + m, N))]
         for i in range(m + 1):              # node 0⁺ and anchors: (velocity,) acceleration
             if i > 0:                       # at the node: a bound on ṡ (node_speed_bounds)
                 lo.append(np.full((1, N), -np.inf))
                 hi.append(cv[None, :])
-            lo.append(-np.tile(ca, (3, 1)))
-            hi.append(np.tile(ca, (3, 1)))
+            c = ca_node if i == 0 else ca
+            lo.append(-np.tile(c, (3, 1)))
+            hi.append(np.tile(c, (3, 1)))
         for _ in range(m + 2):              # 0⁺, anchors, 1⁻: jerk
             lo.append(-np.tile(cj, (3, 1)))
             hi.append(np.tile(cj, (3, 1)))

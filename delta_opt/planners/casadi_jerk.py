@@ -894,8 +894,9 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     relaxed = math.nan
     rnd = 1
     while rnd <= max_certify:     # a round that only puts rows back does not count
-        lbg, ubg = lay.g_bounds(*factors)
-        vmax[:N] = lay.node_speed_bounds(jets, limits, factors[0]) / sc[1]
+        fn = _node_factors(factors)
+        lbg, ubg = lay.g_bounds(*factors, ca_node=fn[1])
+        vmax[:N] = lay.node_speed_bounds(jets, limits, fn[0]) / sc[1]
         ub = ubx.copy()
         ub[3 * N:4 * N + 1] = np.minimum(ubx[3 * N:4 * N + 1], vmax)
         args: dict[str, Any] = {"x0": np.minimum(x, ub), "p": p, "lbx": lbx, "ubx": ub,
@@ -1058,6 +1059,29 @@ _KEEP_RATIO = 0.75
 #: Measured on the waypoint-scaling tasks of bench_casadi_jerk (10-30 points): 9-22
 #: iterations instead of 42-67 for that re-solve
 _READD_RHO = 1.25
+
+
+def _node_factors(factors: Array) -> Array:
+    """(2, N) the velocity and acceleration factors of the rows at each interval's start
+    node: the smaller of its own interval's factor and the one before.
+
+    ṡ and s̈ are continuous, so node k is the end of interval k − 1 as well as the start
+    of interval k, and the NLP has one velocity bound and one acceleration row there
+    (the rows of interval k).  When the certification tightens interval k − 1, whose
+    peak lies between its anchor and its end, the tightening must reach that node too.
+    With the node's rows bound by interval k's factor only, the end of an interval
+    stayed at the untightened bound while γ doubled round after round (measured on a
+    random 20-point g2 path at 12 intervals per piece: the same interval's acceleration
+    peak at 1.0002 in rounds 3-6, its end at 0.999 of the limit under factors tightened
+    down to 0.963).  Measured with both versions alternated in one process: the ten
+    10-30-point waypoint-scaling paths 7.3 instead of 8.8 s in all (certify rounds 6-7
+    down to 3-4 on the longest), the eight benchmark paths 2.27 instead of 2.42 s (the
+    seed ``waypoints`` arc path's second round 7 instead of 11 iterations), durations
+    within 2e-4 relative either way.  Jerk needs none of this: it may jump at a node,
+    and each interval has its own jerk row at its end."""
+    fn = factors[:2].copy()
+    fn[:, 1:] = np.minimum(fn[:, 1:], factors[:2, :-1])
+    return fn
 
 
 def _closeness(lay: nlp.Layout, g: Array, peaks: Array) -> Array:
