@@ -1204,16 +1204,34 @@ def test_node_rows_take_the_tighter_factor_of_the_intervals_meeting_there():
                                   [-0.7, -1.0, -1.0, -1.0])
 
 
-def test_regression_a_tightened_interval_reaches_its_end_node(robot):
-    """An acceleration peak just before a node is bounded by that node's row, which
-    belongs to the next interval.  When the certification tightened only the interval
-    that broke the limit, its end stayed at the old bound and γ doubled round after
-    round: this random 10-point g2 path at 12 intervals per piece took 6 certify rounds
-    (the same intervals' acceleration hit again in rounds 2-5); with the tightening
-    reaching the node, 3."""
+@pytest.fixture(scope="module")
+def scaling10(robot):
+    """A random 10-point g2 path (2 mm blends) at 12 intervals per piece, as in the
+    waypoint scaling of bench_casadi_jerk: presolved on a quarter of the grid, whose
+    optimum needs a stretch above _COLD_RHO on it."""
     pts = random_waypoints(robot, 10, seed=2, style="g2")
     jp = waypoint_path(pts, 0.002, "g2").joint_path(robot)
     N = 12 * (len(np.unique(jp.breakpoints)) - 1)
-    traj = plan_casadi_jerk(jp, robot, grid=N)
-    assert traj.info["certify_rounds"] <= 4
-    assert traj.verify(robot).ok
+    return plan_casadi_jerk(jp, robot, grid=N)
+
+
+def test_regression_a_tightened_interval_reaches_its_end_node(scaling10, robot):
+    """An acceleration peak just before a node is bounded by that node's row, which
+    belongs to the next interval.  When the certification tightened only the interval
+    that broke the limit, its end stayed at the old bound and γ doubled round after
+    round: this path took 6 certify rounds (the same intervals' acceleration hit again
+    in rounds 2-5); with the tightening reaching the node, 3."""
+    assert scaling10.info["certify_rounds"] <= 4
+    assert scaling10.verify(robot).ok
+
+
+def test_a_cold_first_solve_keeps_every_row(scaling10):
+    """The presolve's optimum is too far off to start this grid warm (ρ > _COLD_RHO),
+    and its closeness to the limits would leave out rows the optimum needs (22 went back
+    after the first solve here, with a re-solve of 14 iterations): every row is kept."""
+    from delta_opt.planners.casadi_jerk import _COLD_RHO
+    first = scaling10.info["solves"][0]
+    assert scaling10.info["warm_start"]["presolve_iterations"] > 0
+    assert not first["warm"] and first["stretch"] > _COLD_RHO
+    assert scaling10.info["rows_left_out"] == 0
+    assert not any("rows_added" in s for s in scaling10.info["solves"])

@@ -860,7 +860,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
                  else {"ipopt.mu_init": _TOPPRA_MU_INIT, **opts})
 
     lay = nlp.Layout(N=N, m=m)
-    keep = _keep_rows(lay, rows, nodes, v0, jets)
+    # rows are left out only where the first solve starts warm from the optimum that
+    # predicts them: a start that had to be slowed down by more than _COLD_RHO is solved
+    # cold, and that optimum then also missed rows the solve needs.  Measured on the
+    # 10-30-point waypoint-scaling paths (presolve at a quarter of the grid, ρ 1.28-1.40):
+    # rows went back after every such first solve (8-22 rows, a re-solve of 10-35
+    # iterations); with every row kept there 54-78 instead of 80-116 iterations in all,
+    # the same durations to 1e-5 relative; the benchmark paths (ρ ≤ 1.17) plan as before
+    keep = _keep_rows(lay, rows if rho <= _COLD_RHO else None, nodes, v0, jets)
     solver = None                  # the cold-start solver, built when first needed
     build_time = 0.0
     sel = nlp.row_order(lay, keep)
