@@ -227,9 +227,9 @@ _TOPPRA_MU_RHO = 1.25
 #: at 768-896 intervals; random-limit task 6 of ``bench_random.py`` (seed, 9 points,
 #: 0.15 mm blends), whose durations converge at first order (3.8, 2.0, 1.1, 0.57 % per
 #: doubling from 96), ended at 1536 (the next grid above 2048) and converged at 3072
-#: (0.21 %, 14.8 s in all; since :func:`_node_factors` its doubling stops at 768).  The
-#: cap only matters for a doubling that has not
-#: converged by then: a task that converged under the old cap plans as before ...
+#: (0.21 %, 14.8 s in all; since :func:`_node_factors` its doubling stops at 768).
+#: The cap only matters for a doubling that has not converged by then: a task that
+#: converged under the old cap plans as before ...
 _MAX_GRID = 4096
 #: ... and this many intervals per piece between breakpoints: the tight blends of long
 #: paths need as many intervals each as those of short ones.  Measured on the random
