@@ -462,8 +462,10 @@ def test_interval_peaks_are_the_worst_samples_of_each_interval(arc, arc_plan, ro
                            + Q[1][i] * sddd[i]) / lim[2])
             for q in range(3):
                 want[q, :, k[i]] = np.maximum(want[q, :, k[i]], vals[q])
-        # equal to the last bits (numpy's array and scalar powers round differently)
-        np.testing.assert_allclose(got, want, rtol=1e-14, atol=0.0)
+        # equal to the last bits (numpy's array and scalar powers round differently); a
+        # small jerk ratio is a sum of cancelling terms of up to ~1, so a few ulps of
+        # those terms (1e-15) bound its absolute error
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
         assert got.min() >= 0.0 and np.all(got.max(axis=(0, 1)) > 0.0)
 
 
@@ -1079,7 +1081,8 @@ def test_a_failed_nlp_with_rows_left_out_is_solved_again_with_all(g2, robot, g2_
 def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_plan,
                                                                monkeypatch):
     """A warm re-solve (adaptive μ from 1e-6, old multipliers) that fails is retried
-    from the same start with the cold solver (monotone μ from 0.1, no multipliers):
+    from the same start with the cold solver (monotone μ from 0.1, no multipliers),
+    with MUMPS as its linear solver:
     the adaptive fallback of a failed cold solve would repeat the failed strategy
     (measured on a random 5-point path with 0.12 mm blends, grid 48: 1000 + 1000
     iterations in certify round 2; cold: 109).  The failure is forced here on the
@@ -1095,16 +1098,18 @@ def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_pla
             return sol, "Maximum_Iterations_Exceeded", it, dt
         return sol, status, it, dt
 
-    def recording(N, m, opts, reg, warm=False, fallback=False, keep=None):
-        calls.append((warm, fallback, bool(failed)))
-        return get_solver(N, m, opts, reg, warm=warm, fallback=fallback, keep=keep)
+    def recording(N, m, opts, reg, warm=False, fallback=False, keep=None, mumps=False):
+        calls.append((warm, fallback, mumps, bool(failed)))
+        return get_solver(N, m, opts, reg, warm=warm, fallback=fallback, keep=keep,
+                          mumps=mumps)
 
     monkeypatch.setattr(cj, "_run", failing)
     monkeypatch.setattr(cj.nlp, "get_solver", recording)
     traj = plan_casadi_jerk(g2, robot, grid=80)
     assert failed
-    after = [(w, f) for w, f, done in calls if done]
-    assert after[0] == (False, False)                 # the cold solver, not the fallback
+    after = [(w, f, mu) for w, f, mu, done in calls if done]
+    # the cold solver, not the fallback, and with MUMPS (in case the linear solver failed)
+    assert after[0] == (False, False, True)
     assert [s.get("fallback_after") for s in traj.info["solves"]].count(
         "Maximum_Iterations_Exceeded") == 1
     assert traj.verify(robot).ok

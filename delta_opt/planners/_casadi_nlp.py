@@ -68,6 +68,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _kkt
 from ._compiled import compiled
 
 Array = NDArray[np.float64]
@@ -238,10 +239,15 @@ _CACHE_MAX = 48
 
 def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
                regularisation: float, warm: bool = False,
-               fallback: bool = False, keep: Array | None = None) -> tuple[Any, Layout, bool]:
+               fallback: bool = False, keep: Array | None = None,
+               mumps: bool = False) -> tuple[Any, Layout, bool]:
     """The cached IPOPT solver for N intervals and m interior anchors (built on first use):
     the cold-start one, the ``warm`` re-solve one, or the ``fallback`` one (adaptive μ,
     for a retry after a failed cold start).
+
+    IPOPT's linear solver is delta_opt's sparse LDLᵀ (:mod:`._kkt`) where it is built,
+    else, or with ``mumps`` (the retry after a failed solve), MUMPS; an
+    ``ipopt.linear_solver`` in ``ipopt_options`` overrides both.
 
     ``keep``: boolean (N, ng) mask of the constraint rows the NLP has (None: all); the
     equality rows must be kept.  The solver then sees g[keep] only (its λ_g, lbg and
@@ -254,7 +260,10 @@ def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
         opts.update(WARM_IPOPT)
     if fallback:
         opts["ipopt.mu_strategy"] = "adaptive"
-    opts.update(ipopt_options or {})
+    user = ipopt_options or {}
+    if "ipopt.linear_solver" not in user:
+        opts.update(_kkt.MUMPS if mumps else _kkt.ipopt_options())
+    opts.update(user)
     mask = None if keep is None or bool(np.all(keep)) else np.asarray(keep, dtype=bool)
     key = (N, m, tuple(sorted((k, repr(v)) for k, v in opts.items())), regularisation,
            None if mask is None else np.packbits(mask).tobytes())

@@ -947,7 +947,8 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             # 1000 iterations warm, 1000 adaptive without multipliers, 109 cold)
             tb = time.perf_counter()
             alt, _, built = nlp.get_solver(N, m, opts, regularisation,
-                                           fallback=lam_start is None, keep=keep)
+                                           fallback=lam_start is None, keep=keep,
+                                           mumps=True)
             build_time += time.perf_counter() - tb if built else 0.0
             args.update(x0=x_start)
             args.pop("lam_x0", None)
