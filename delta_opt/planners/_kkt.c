@@ -16,11 +16,16 @@
  *   - every factorization in that order is an up-looking sparse LDL^T (the algorithm
  *     of T. A. Davis, "Algorithm 849: a concise sparse Cholesky factorization package",
  *     ACM TOMS 31(4), 2005, written anew here), ~1.3 ms for the matrix above;
- *   - where a pivot of the kept order is zero, or cancels to below 1e-12 of the terms
- *     it is made of, the order is chosen again from the current values; where that
- *     order meets such a pivot too, the matrix is reported singular, and IPOPT
- *     perturbs it as it does for any solver.  IPOPT raising ``pivtol`` (its answer to
- *     an inaccurate solve) also chooses a new order.
+ *   - where a pivot of the kept order is zero, or cancels to below 1e-16 of the terms
+ *     it is the sum of (nothing but round-off), the order is chosen again from the
+ *     current values; where that order meets such a pivot too, the matrix is reported
+ *     singular, and IPOPT perturbs it as it does for any solver.  IPOPT raising
+ *     ``pivtol`` (its answer to an inaccurate solve) also chooses a new order.  A
+ *     small pivot above that is kept, as MUMPS keeps it: IPOPT's iterative refinement
+ *     and inertia check see to the rest.  (Measured on the eight benchmark paths and
+ *     six 10-30-point scaling paths: with 1e-12 IPOPT perturbed the first matrix of
+ *     some solves on 8 of the 14, which then took 1-10 more iterations; with 1e-16
+ *     every plan takes the iterations it takes with MUMPS.)
  *
  * The entry points have the calling convention of HSL's MA27 (ma27id, ma27ad, ma27bd,
  * ma27cd; Fortran names), which IPOPT loads from the library named by its ``hsllib``
@@ -39,7 +44,8 @@
 #include <string.h>
 
 #define MAGIC 271828
-#define TINY 1e-12
+/* a pivot below this fraction of the terms it is the sum of is round-off: zero */
+#define TINY 1e-16
 
 typedef int ipindex;
 typedef double ipnumber;
