@@ -198,3 +198,35 @@ def test_the_casadi_jerk_plan_is_the_same_with_mumps() -> None:
     assert ours.duration == pytest.approx(mumps.duration, rel=_FINISH_COST)
     assert ours.verify(robot).ok and mumps.verify(robot).ok
     assert _kkt.status()["library"] is not None
+
+
+def test_delta_opt_kkt_mumps_switches_the_library_off(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_kkt, "_STATE", {"library": None, "reason": None})
+    monkeypatch.setenv("DELTA_OPT_KKT", "mumps")
+    assert _kkt.ipopt_options() == {"ipopt.linear_solver": "mumps"}
+    assert _kkt.status() == {"library": None, "reason": "DELTA_OPT_KKT=mumps"}
+    monkeypatch.setattr(_kkt, "_STATE", {"library": None, "reason": None})
+    monkeypatch.delenv("DELTA_OPT_KKT")
+    opts = _kkt.ipopt_options()
+    assert opts["ipopt.linear_solver"] == "ma27" and opts["ipopt.hsllib"] == str(LIB)
+
+
+def test_a_raised_pivtol_orders_again_with_the_same_acceptance() -> None:
+    """IPOPT raises ``ma27_pivtol`` (to 1e-4) after inaccurate solves: the library then
+    chooses a new order from the current values, but accepts pivots by the same ratio
+    (taking 1e-4 as that ratio left thousands of nodes waiting and the orders full of
+    fill on a random 30-point path, grid 384: the plan took 32 s instead of 5.4 s)."""
+    rng = np.random.default_rng(11)
+    K = kkt(rng, 60, 25, density=0.08)
+    K[np.arange(60), np.arange(60)] *= 10.0 ** rng.uniform(-6, 0, 60)   # tiny diagonals
+    r, c, v = triplets(K)
+    ldl = LDL(len(K), r, c)
+    assert ldl.factor(v)[0] == 0
+    order, nnz = ldl.ikeep[:len(K)].copy(), int(ldl.iw[1])
+    code = int(ldl.ikeep[2 * len(K) + 1])
+    ldl.cntl[0] = 1e-4
+    info = ldl.factor(v)
+    assert info[0] == 0 and int(ldl.ikeep[2 * len(K) + 1]) != code     # ordered again
+    np.testing.assert_array_equal(ldl.ikeep[:len(K)], order)           # the same order
+    assert int(ldl.iw[1]) == nnz
+    assert info[14] == np.sum(np.linalg.eigvalsh(K) < 0)

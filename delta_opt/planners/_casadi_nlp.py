@@ -86,6 +86,8 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "ipopt.constr_viol_tol": 1e-9,
     "ipopt.max_iter": 1000,
     "ipopt.mu_strategy": "monotone",
+    # MUMPS's options, for the NLPs IPOPT solves with MUMPS (the retry of a failed
+    # solve, and where the LDLᵀ of ._kkt is not built; get_solver sets the solver).
     # AMD ordering: MUMPS's automatic choice spent 0.28 s per call in the symbolic
     # analysis at N = 816 (more than a whole warm re-solve); AMD 3x less (measured)
     "ipopt.mumps_pivot_order": 0,

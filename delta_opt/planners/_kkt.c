@@ -8,19 +8,24 @@
  *
  *   - the pivot order is chosen on the values of the first matrix IPOPT factorizes:
  *     a right-looking elimination that takes, among the acceptable pivots, one of
- *     least degree; a pivot is acceptable while its diagonal exceeds ``pivtol`` (IPOPT's
- *     ``ma27_pivtol``, 1e-8) times the largest entry of its row, so a constraint's zero
- *     diagonal waits until the elimination of a neighbour has filled it in.  No pivoting
- *     is needed for the KKT matrices of an interior-point method: their inertia is
- *     known, (n, m, 0), and is read off D (Sylvester's law of inertia);
+ *     least degree; a pivot is acceptable while its diagonal exceeds PIVOT_RATIO (1e-8)
+ *     times the largest entry of its row, so a constraint's zero diagonal waits until
+ *     the elimination of a neighbour has filled it in.  No pivoting is needed for the
+ *     KKT matrices of an interior-point method: their inertia is known, (n, m, 0),
+ *     and is read off D (Sylvester's law of inertia);
  *   - every factorization in that order is an up-looking sparse LDL^T (the algorithm
  *     of T. A. Davis, "Algorithm 849: a concise sparse Cholesky factorization package",
  *     ACM TOMS 31(4), 2005, written anew here), ~1.3 ms for the matrix above;
  *   - where a pivot of the kept order is zero, or cancels to below 1e-16 of the terms
  *     it is the sum of (nothing but round-off), the order is chosen again from the
  *     current values; where that order meets such a pivot too, the matrix is reported
- *     singular, and IPOPT perturbs it as it does for any solver.  IPOPT raising
- *     ``pivtol`` (its answer to an inaccurate solve) also chooses a new order.  A
+ *     singular (the order is kept for the perturbed matrix IPOPT sends next), and
+ *     IPOPT perturbs it as it does for any solver.  Where IPOPT raises ``ma27_pivtol``
+ *     (its answer to an inaccurate solve), a new order is chosen from the current
+ *     values, with the same PIVOT_RATIO: taking the raised pivtol (up to 1e-4) as the
+ *     ratio left thousands of nodes unacceptable and the orders full of fill (measured
+ *     on a random 30-point path, grid 384: 587 such orders of 70 ms, the plan 32 s
+ *     against 13 s with MUMPS; 5.4 s with the fixed ratio).  A
  *     small pivot above that is kept, as MUMPS keeps it: IPOPT's iterative refinement
  *     and inertia check see to the rest.  (Measured on the eight benchmark paths and
  *     six 10-30-point scaling paths: with 1e-12 IPOPT perturbed the first matrix of
@@ -34,7 +39,7 @@
  * handling works unchanged:
  *
  *   IKEEP (3n): [0, n) the pivot order perm, [n, 2n) its inverse, IKEEP[2n] = MAGIC
- *               once an order is chosen, IKEEP[2n + 1] the pivtol it was chosen with.
+ *               once an order is chosen, IKEEP[2n + 1] the pivtol it was chosen at.
  *   IW:  [0] n, [1] nnz(L), [2, 2+n) perm, [2+n, 3+2n) column pointers of L,
  *        then L's row indices.
  *   A:   [0, n) D, then L's values.
@@ -46,6 +51,10 @@
 #define MAGIC 271828
 /* a pivot below this fraction of the terms it is the sum of is round-off: zero */
 #define TINY 1e-16
+/* a pivot is acceptable in the order while its diagonal exceeds this times its row */
+#define PIVOT_RATIO 1e-8
+/* waiting nodes compared where no pivot is acceptable */
+#define FALLBACK_CANDIDATES 32
 
 typedef int ipindex;
 typedef double ipnumber;
@@ -101,10 +110,12 @@ static int build_graph(int n, int nz, const ipindex *IRN, const ipindex *ICN, gr
     return 0;
 }
 
-/* nodes by degree: doubly linked lists, one per degree */
+/* nodes by degree: doubly linked lists, one per degree.  Two of them share ``next``,
+ * ``prev`` and ``state``: the acceptable pivots (state 1) and the waiting ones (0);
+ * ``mind`` is a lower bound of the least degree present (raised lazily). */
 typedef struct {
-    int *head, *next, *prev, mind;
-    char *state;                     /* 0 waiting, 1 in a list, 2 eliminated */
+    int *head, *next, *prev, mind, n;
+    char *state, tag;
 } buckets;
 
 static void push(buckets *b, int v, int d) {
@@ -112,7 +123,7 @@ static void push(buckets *b, int v, int d) {
     b->prev[v] = -1;
     if (b->head[d] >= 0) b->prev[b->head[d]] = v;
     b->head[d] = v;
-    b->state[v] = 1;
+    b->state[v] = b->tag;
     if (d < b->mind) b->mind = d;
 }
 
@@ -120,7 +131,12 @@ static void pop(buckets *b, int v, int d) {
     if (b->prev[v] >= 0) b->next[b->prev[v]] = b->next[v];
     else b->head[d] = b->next[v];
     if (b->next[v] >= 0) b->prev[b->next[v]] = b->prev[v];
-    b->state[v] = 0;
+}
+
+/* a node of least degree, or -1 */
+static int least(buckets *b) {
+    while (b->mind <= b->n && b->head[b->mind] < 0) b->mind++;
+    return b->mind <= b->n ? b->head[b->mind] : -1;
 }
 
 static double ratio(double d, const double *v, int len) {
@@ -130,33 +146,35 @@ static double ratio(double d, const double *v, int len) {
     return m > 0.0 ? fabs(d) / m : (d != 0.0 ? 1e300 : 0.0);
 }
 
-static int acceptable(double d, const double *v, int len, double least) {
-    return ratio(d, v, len) > least;
+static int acceptable(double d, const double *v, int len, double tol) {
+    return ratio(d, v, len) > tol;
 }
 
 /* The pivot order: minimum degree among the acceptable pivots, by a right-looking
  * elimination on the values of this matrix.  A node is acceptable while its current
  * diagonal is larger than PIVOT_RATIO times the largest entry of its current row (so a
  * constraint's zero diagonal waits until the elimination of a neighbour has filled it
- * in); where no node is acceptable, the one with the largest such ratio goes next.
- * ``least`` is that ratio: IPOPT's ``ma27_pivtol`` (1e-8 by default), which IPOPT raises
- * (up to ``ma27_pivtolmax``) where a solve is not accurate enough.
+ * in); where no node is acceptable, the one with the largest such ratio among the
+ * waiting nodes of least degree (up to FALLBACK_CANDIDATES of them) goes next.
+ * ``tol`` is that ratio (PIVOT_RATIO).
  * perm[k] = node eliminated k-th.  Returns 0, or -1 on allocation failure. */
 static int pivot_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
-                       const double *A, double least, int *perm) {
+                       const double *A, double tol, int *perm) {
     graph g = {0, 0, NULL, NULL};
     int k, e, t, stamp = 0, rc = 0, d;
-    int **adj = NULL, *deg = NULL, *cap = NULL, *head = NULL, *next = NULL, *prev = NULL;
+    int **adj = NULL, *deg = NULL, *cap = NULL, *head = NULL, *whead = NULL;
+    int *next = NULL, *prev = NULL;
     int *mark = NULL, *pos = NULL, *nb = NULL;
     double **av = NULL, *diag = NULL, *nbv = NULL;
     char *state = NULL;
-    buckets b;
+    buckets b, wb;
     if (build_graph(n, nz, IRN, ICN, &g) != 0) { rc = -1; goto out; }
     adj = calloc((size_t)n, sizeof(int *));
     av = calloc((size_t)n, sizeof(double *));
     deg = malloc((size_t)n * sizeof(int));
     cap = malloc((size_t)n * sizeof(int));
     head = malloc(((size_t)n + 1) * sizeof(int));
+    whead = malloc(((size_t)n + 1) * sizeof(int));
     next = malloc((size_t)n * sizeof(int));
     prev = malloc((size_t)n * sizeof(int));
     mark = malloc((size_t)n * sizeof(int));
@@ -165,7 +183,7 @@ static int pivot_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
     nbv = malloc(((size_t)n + 1) * sizeof(double));
     diag = calloc((size_t)n, sizeof(double));
     state = malloc((size_t)n);
-    if (!adj || !av || !deg || !cap || !head || !next || !prev || !mark || !pos || !nb ||
+    if (!adj || !av || !deg || !cap || !head || !whead || !next || !prev || !mark || !pos || !nb ||
         !nbv || !diag || !state) { rc = -1; goto out; }
     for (k = 0; k < n; k++) {
         int len = g.p[k + 1] - g.p[k];
@@ -177,42 +195,33 @@ static int pivot_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
         deg[k] = len;
         mark[k] = -1;
     }
-    /* the values: position of each neighbour in its row, by a scan per row */
-    {
-        int *first = malloc(((size_t)n + 1) * sizeof(int));
-        if (!first) { rc = -1; goto out; }
-        for (k = 0; k < n; k++) first[k] = 0;
-        /* sort the entries by row through the CSR built from them: for each entry find
-         * the position of its column in the row (rows are short) */
-        for (e = 0; e < nz; e++) {
-            int r = IRN[e] - 1, c = ICN[e] - 1;
-            if (r == c) { diag[r] += A[e]; continue; }
-            for (t = 0; t < deg[r]; t++) if (adj[r][t] == c) { av[r][t] += A[e]; break; }
-            for (t = 0; t < deg[c]; t++) if (adj[c][t] == r) { av[c][t] += A[e]; break; }
-        }
-        free(first);
+    /* the values, each at its neighbour's place in the row (rows are short) */
+    for (e = 0; e < nz; e++) {
+        int r = IRN[e] - 1, c = ICN[e] - 1;
+        if (r == c) { diag[r] += A[e]; continue; }
+        for (t = 0; t < deg[r]; t++) if (adj[r][t] == c) { av[r][t] += A[e]; break; }
+        for (t = 0; t < deg[c]; t++) if (adj[c][t] == r) { av[c][t] += A[e]; break; }
     }
-    for (d = 0; d <= n; d++) head[d] = -1;
-    b.head = head; b.next = next; b.prev = prev; b.state = state; b.mind = 0;
-    for (k = n - 1; k >= 0; k--) {
-        state[k] = 0;
-        if (acceptable(diag[k], av[k], deg[k], least)) push(&b, k, deg[k]);
-    }
+    for (d = 0; d <= n; d++) head[d] = whead[d] = -1;
+    b.head = head; b.next = next; b.prev = prev; b.state = state; b.mind = 0; b.n = n; b.tag = 1;
+    wb = b; wb.head = whead; wb.tag = 0;
+    for (k = n - 1; k >= 0; k--)
+        push(acceptable(diag[k], av[k], deg[k], tol) ? &b : &wb, k, deg[k]);
     for (k = 0; k < n; k++) {
-        int p = -1, len = 0, a;
+        int p = least(&b), len = 0, a;
         double dp;
-        while (b.mind <= n && head[b.mind] < 0) b.mind++;
-        if (b.mind <= n) p = head[b.mind];
-        else {                      /* nothing acceptable: the best ratio goes next */
+        if (p < 0) {                /* nothing acceptable: the best of the least degree */
             double best = -1.0;
-            for (t = 0; t < n; t++)
-                if (state[t] == 0) {
-                    double r = ratio(diag[t], av[t], deg[t]);
-                    if (r > best) { best = r; p = t; }
+            int seen = 0, dd, v;
+            least(&wb);
+            for (dd = wb.mind; dd <= n && seen < FALLBACK_CANDIDATES; dd++)
+                for (v = whead[dd]; v >= 0 && seen < FALLBACK_CANDIDATES; v = next[v], seen++) {
+                    double r = ratio(diag[v], av[v], deg[v]);
+                    if (r > best) { best = r; p = v; }
                 }
-            push(&b, p, deg[p]);
+            pop(&wb, p, deg[p]);
         }
-        pop(&b, p, deg[p]);
+        else pop(&b, p, deg[p]);
         state[p] = 2;
         perm[k] = p;
         dp = diag[p];
@@ -223,7 +232,7 @@ static int pivot_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
         for (a = 0; a < len; a++) {
             int i = nb[a], m = 0, need;
             double li = dp != 0.0 ? nbv[a] / dp : 0.0;
-            if (state[i] == 1) pop(&b, i, deg[i]);
+            pop(state[i] == 1 ? &b : &wb, i, deg[i]);
             stamp++;
             mark[i] = stamp;
             for (t = 0; t < deg[i]; t++) {          /* drop p (eliminated) from row i */
@@ -252,16 +261,15 @@ static int pivot_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
                 av[i][pos[j]] -= li * nbv[t];
             }
             deg[i] = m;
-            if (acceptable(diag[i], av[i], m, least)) push(&b, i, m);
+            push(acceptable(diag[i], av[i], m, tol) ? &b : &wb, i, m);
         }
         free(adj[p]); adj[p] = NULL;
         free(av[p]); av[p] = NULL;
-        b.mind = 0;
     }
 out:
     if (adj) for (k = 0; k < n; k++) free(adj[k]);
     if (av) for (k = 0; k < n; k++) free(av[k]);
-    free(adj); free(av); free(deg); free(cap); free(head); free(next); free(prev);
+    free(adj); free(av); free(deg); free(cap); free(head); free(whead); free(next); free(prev);
     free(mark); free(pos); free(nb); free(nbv); free(diag); free(state);
     free(g.p); free(g.i);
     return rc;
@@ -362,17 +370,17 @@ static int permuted_upper(int n, int nz, const ipindex *IRN, const ipindex *ICN,
 }
 
 /* the pivot tolerance as an integer, to be kept with the order */
-static int tolerance_code(double least) {
-    return least > 0.0 ? (int)lround(-1000.0 * log10(least)) : -1;
+static int tolerance_code(double pivtol) {
+    return pivtol > 0.0 ? (int)lround(-1000.0 * log10(pivtol)) : -1;
 }
 
 static int choose_order(int n, int nz, const ipindex *IRN, const ipindex *ICN,
-                        const double *A, double least, ipindex *IKEEP) {
+                        const double *A, double pivtol, ipindex *IKEEP) {
     int k;
-    if (pivot_order(n, nz, IRN, ICN, A, least, IKEEP) != 0) return -1;
+    if (pivot_order(n, nz, IRN, ICN, A, PIVOT_RATIO, IKEEP) != 0) return -1;
     for (k = 0; k < n; k++) IKEEP[n + IKEEP[k]] = k;
     IKEEP[2 * n] = MAGIC;
-    IKEEP[2 * n + 1] = tolerance_code(least);
+    IKEEP[2 * n + 1] = tolerance_code(pivtol);
     return 0;
 }
 
@@ -421,7 +429,7 @@ void ma27bd_(ipindex *N, ipindex *NZ, const ipindex *IRN, const ipindex *ICN, ip
         memset(Y, 0, (size_t)n * sizeof(double));
     }
     if (bad >= 0) {                     /* singular to working accuracy: IPOPT perturbs */
-        IKEEP[2 * n] = 0;
+        /* the order is kept: the perturbed matrix IPOPT sends next tries it first */
         INFO[0] = -5;
         INFO[1] = bad;
         goto done;

@@ -119,9 +119,14 @@ that follows is unchanged.  The first grid from TOPP-RA keeps every
 row (masks from the TOPP-RA start cost 4-40x the presolve iterations, measured).
 
 *Scaling and IPOPT.*  Variables are divided by the warm start's scales (mean interval
-duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; MUMPS, exact Hessian
+duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; exact Hessian
 (derived per interval and mapped, see :mod:`._casadi_nlp`), tol 1e-8,
-"monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  Every
+"monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  IPOPT's
+linear systems are factorized by delta_opt's own sparse LDLᵀ (:mod:`._kkt`): MUMPS's
+multifrontal overhead made its factorizations 5-7x slower on these very sparse KKT
+matrices (seed ``waypoints`` arc path, N = 896: 9 against 1.3 ms), with the same
+iterates; a solve that fails is retried with MUMPS, which also serves where no C
+compiler is found (or with ``DELTA_OPT_KKT=mumps``).  Every
 interval's duration is bounded below by half the time the velocity limit allows for it
 (:func:`_duration_floor`, inactive at a certified optimum), which keeps a cold solve from
 collapsing an interval.  The NLP depends only on N (path, limits and bounds are
