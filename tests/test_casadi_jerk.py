@@ -1056,15 +1056,17 @@ def test_broken_left_out_rows_are_put_back(g2, robot, g2_full_plan, monkeypatch,
 def test_a_failed_nlp_with_rows_left_out_is_solved_again_with_all(g2, robot, g2_full_plan,
                                                                    monkeypatch):
     """Where IPOPT fails on an NLP with rows left out, the planner solves the same start
-    again with every row (the failure forced here on the first such solve)."""
+    again with every row (the failure forced here on the first such solve, and on its
+    repeat with MUMPS where IPOPT uses the LDLᵀ)."""
     from delta_opt.planners import _casadi_nlp as nlp
     from delta_opt.planners import casadi_jerk as cj
-    run, failed = cj._run, []
+    run, failed, ldl = cj._run, [], nlp.uses_ldl(None)
 
     def failing(solver, args):
         sol, status, it, dt = run(solver, args)
         lay = nlp.Layout(N=160, m=1)
-        if not failed and len(args["x0"]) == lay.nx and len(args["lbg"]) < lay.ng * 160:
+        if (len(failed) < 1 + ldl and len(args["x0"]) == lay.nx
+                and len(args["lbg"]) < lay.ng * 160):
             failed.append(status)
             return sol, "Maximum_Iterations_Exceeded", it, dt
         return sol, status, it, dt
@@ -1082,18 +1084,59 @@ def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_pla
                                                                monkeypatch):
     """A warm re-solve (adaptive μ from 1e-6, old multipliers) that fails is retried
     from the same start with the cold solver (monotone μ from 0.1, no multipliers),
-    with MUMPS as its linear solver:
-    the adaptive fallback of a failed cold solve would repeat the failed strategy
-    (measured on a random 5-point path with 0.12 mm blends, grid 48: 1000 + 1000
-    iterations in certify round 2; cold: 109).  The failure is forced here on the
-    first warm solve."""
+    with MUMPS as its linear solver: the adaptive fallback of a failed cold solve would
+    repeat the failed strategy (measured on a random 5-point path with 0.12 mm blends,
+    grid 48: 1000 + 1000 iterations in certify round 2; cold: 109).  The failure is
+    forced here on the first warm solve (and, where IPOPT uses the LDLᵀ, on its repeat
+    with MUMPS, see the next test)."""
     from delta_opt.planners import casadi_jerk as cj
+    run, get_solver = cj._run, cj.nlp.get_solver
+    ldl = cj.nlp.uses_ldl(None)
+    failed, calls = [], []
+
+    def failing(solver, args):
+        sol, status, it, dt = run(solver, args)
+        if len(failed) < 1 + ldl and "lam_x0" in args:
+            failed.append(status)
+            return sol, "Maximum_Iterations_Exceeded", it, dt
+        return sol, status, it, dt
+
+    def recording(N, m, opts, reg, warm=False, fallback=False, keep=None, mumps=False):
+        calls.append((warm, fallback, mumps, len(failed)))
+        return get_solver(N, m, opts, reg, warm=warm, fallback=fallback, keep=keep,
+                          mumps=mumps)
+
+    monkeypatch.setattr(cj, "_run", failing)
+    monkeypatch.setattr(cj.nlp, "get_solver", recording)
+    traj = plan_casadi_jerk(g2, robot, grid=80)
+    assert len(failed) == 1 + ldl
+    after = [(w, f, mu) for w, f, mu, n in calls if n >= 1]
+    if ldl:     # first the same warm solve with MUMPS, which fails too
+        assert after.pop(0) == (True, False, True)
+    # then the cold solver, not the fallback, with MUMPS
+    assert after[0] == (False, False, True)
+    assert [s.get("fallback_after") for s in traj.info["solves"]].count(
+        "Maximum_Iterations_Exceeded") == 1
+    assert traj.verify(robot).ok
+    assert traj.duration == pytest.approx(g2_plan.duration, rel=1e-5)
+
+
+def test_a_solve_that_fails_with_the_ldl_is_repeated_with_mumps(g2, robot, g2_plan,
+                                                                monkeypatch):
+    """Where IPOPT fails with the LDLᵀ, the same solve (same start, options and rows) is
+    repeated with MUMPS before any change of strategy: their iterates differ by
+    round-off, which on an ill-conditioned cold solve can decide whether IPOPT
+    converges (bench_random irb360 random-limit task 6, grid 96: 1000 iterations with
+    the LDLᵀ, 208 with MUMPS).  Forced here on the first solve."""
+    from delta_opt.planners import casadi_jerk as cj
+    if not cj.nlp.uses_ldl(None):
+        pytest.skip("no C compiler: IPOPT uses MUMPS")
     run, get_solver = cj._run, cj.nlp.get_solver
     failed, calls = [], []
 
     def failing(solver, args):
         sol, status, it, dt = run(solver, args)
-        if not failed and "lam_x0" in args:
+        if not failed:
             failed.append(status)
             return sol, "Maximum_Iterations_Exceeded", it, dt
         return sol, status, it, dt
@@ -1106,12 +1149,12 @@ def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_pla
     monkeypatch.setattr(cj, "_run", failing)
     monkeypatch.setattr(cj.nlp, "get_solver", recording)
     traj = plan_casadi_jerk(g2, robot, grid=80)
-    assert failed
-    after = [(w, f, mu) for w, f, mu, done in calls if done]
-    # the cold solver, not the fallback, and with MUMPS (in case the linear solver failed)
-    assert after[0] == (False, False, True)
-    assert [s.get("fallback_after") for s in traj.info["solves"]].count(
-        "Maximum_Iterations_Exceeded") == 1
+    first = next(c for c in calls if not c[3])
+    retry = next(c for c in calls if c[3])
+    assert retry[:3] == (first[0], first[1], True)      # the same solver, with MUMPS
+    solves = traj.info["solves"]
+    assert [s.get("mumps_after") for s in solves].count("Maximum_Iterations_Exceeded") == 1
+    assert not any("fallback_after" in s for s in solves)
     assert traj.verify(robot).ok
     assert traj.duration == pytest.approx(g2_plan.duration, rel=1e-5)
 
@@ -1161,6 +1204,7 @@ def test_an_ipopt_failure_in_a_later_certify_round_moves_the_doubling_on(small, 
     converged on 384 and 1792 intervals).  Forced here on the first re-solve."""
     from delta_opt.planners import casadi_jerk as cj
     run, failing, sizes = cj._run, [], []
+    attempts = 2 + cj.nlp.uses_ldl(None)             # with the LDLᵀ: its MUMPS repeat too
 
     def fail_first_resolve(solver, args):
         sol, status, it, dt = run(solver, args)
@@ -1168,14 +1212,14 @@ def test_an_ipopt_failure_in_a_later_certify_round_moves_the_doubling_on(small, 
         if "lam_x0" in args and not failing:
             failing.append(len(args["x0"]))          # the warm re-solve of round 2 ...
             return sol, "Maximum_Iterations_Exceeded", it, dt
-        if len(failing) == 1:
-            failing.append(len(args["x0"]))          # ... and its cold retry
+        if 1 <= len(failing) < attempts:
+            failing.append(len(args["x0"]))          # ... and its retries
             return sol, "Maximum_Iterations_Exceeded", it, dt
         return sol, status, it, dt
 
     monkeypatch.setattr(cj, "_run", fail_first_resolve)
     traj = plan_casadi_jerk(small, robot)
-    assert failing[0] == failing[1] == sizes[0]      # both on the first grid
+    assert failing == [sizes[0]] * attempts          # all on the first grid
     first = (sizes[0] - 2) // 6                      # nx = (5 + m) N + 2, m = 1
     conv = traj.info["convergence"]
     assert conv["uncertified"] == [first] and first not in conv["grids"]

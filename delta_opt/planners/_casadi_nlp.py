@@ -239,6 +239,12 @@ _CACHE: dict[Any, tuple[Any, Layout]] = {}
 _CACHE_MAX = 48
 
 
+def uses_ldl(ipopt_options: dict[str, Any] | None) -> bool:
+    """Whether :func:`get_solver` gives IPOPT the LDLᵀ of :mod:`._kkt` with these user
+    options (unless asked for MUMPS)."""
+    return "ipopt.linear_solver" not in (ipopt_options or {}) and _kkt.library() is not None
+
+
 def get_solver(N: int, m: int, ipopt_options: dict[str, Any] | None,
                regularisation: float, warm: bool = False,
                fallback: bool = False, keep: Array | None = None,

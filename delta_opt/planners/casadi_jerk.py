@@ -933,6 +933,23 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         solves.append({"status": status, "iterations": it, "time": dt, "stretch": rho,
                        "warm": lam is not None})
         x = np.asarray(sol["x"]).ravel()
+        if (status not in _OK or not np.all(np.isfinite(x))) and nlp.uses_ldl(opts):
+            # the LDLᵀ's iterates differ from MUMPS's by round-off, and on an
+            # ill-conditioned cold solve round-off can decide whether IPOPT converges
+            # (measured: bench_random irb360 random-limit task 6, grid 96, from TOPP-RA:
+            # the two runs agree for 21 iterations, then IPOPT stops at 1000 with the
+            # LDLᵀ and converges with MUMPS): the same solve again with MUMPS
+            tb = time.perf_counter()
+            same, _, built = nlp.get_solver(N, m, opts if lam is not None else cold_opts,
+                                            regularisation, warm=lam is not None,
+                                            keep=keep, mumps=True)
+            build_time += time.perf_counter() - tb if built else 0.0
+            sol, status2, it, dt = _run(same, args)
+            iterations += it
+            solves.append({"status": status2, "iterations": it, "time": dt,
+                           "mumps_after": status})
+            x = np.asarray(sol["x"]).ravel()
+            status = status2
         if left_out and (status not in _OK or not np.all(np.isfinite(x))):
             # without rows the optimum needs, the NLP can be unbounded: every row back,
             # and the same start again
