@@ -1080,23 +1080,17 @@ def test_a_failed_nlp_with_rows_left_out_is_solved_again_with_all(g2, robot, g2_
     assert traj.verify(robot).ok
 
 
-def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_plan,
-                                                               monkeypatch):
-    """A warm re-solve (adaptive μ from 1e-6, old multipliers) that fails is retried
-    from the same start with the cold solver (monotone μ from 0.1, no multipliers),
-    with MUMPS as its linear solver: the adaptive fallback of a failed cold solve would
-    repeat the failed strategy (measured on a random 5-point path with 0.12 mm blends,
-    grid 48: 1000 + 1000 iterations in certify round 2; cold: 109).  The failure is
-    forced here on the first warm solve (and, where IPOPT uses the LDLᵀ, on its repeat
-    with MUMPS, see the next test)."""
+def _force_ipopt_failures(monkeypatch, fail):
+    """Make the planner's IPOPT calls report Maximum_Iterations_Exceeded where
+    ``fail(args, failed)`` says so, and record every ``get_solver`` call as (warm,
+    fallback, mumps, failures so far).  Returns the lists (failed statuses, calls)."""
     from delta_opt.planners import casadi_jerk as cj
     run, get_solver = cj._run, cj.nlp.get_solver
-    ldl = cj.nlp.uses_ldl(None)
     failed, calls = [], []
 
     def failing(solver, args):
         sol, status, it, dt = run(solver, args)
-        if len(failed) < 1 + ldl and "lam_x0" in args:
+        if fail(args, failed):
             failed.append(status)
             return sol, "Maximum_Iterations_Exceeded", it, dt
         return sol, status, it, dt
@@ -1108,6 +1102,22 @@ def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_pla
 
     monkeypatch.setattr(cj, "_run", failing)
     monkeypatch.setattr(cj.nlp, "get_solver", recording)
+    return failed, calls
+
+
+def test_a_failed_warm_resolve_is_retried_with_the_cold_solver(g2, robot, g2_plan,
+                                                               monkeypatch):
+    """A warm re-solve (adaptive μ from 1e-6, old multipliers) that fails is retried
+    from the same start with the cold solver (monotone μ from 0.1, no multipliers),
+    with MUMPS as its linear solver: the adaptive fallback of a failed cold solve would
+    repeat the failed strategy (measured on a random 5-point path with 0.12 mm blends,
+    grid 48: 1000 + 1000 iterations in certify round 2; cold: 109).  The failure is
+    forced here on the first warm solve (and, where IPOPT uses the LDLᵀ, on its repeat
+    with MUMPS, see the next test)."""
+    from delta_opt.planners import casadi_jerk as cj
+    ldl = cj.nlp.uses_ldl(None)
+    failed, calls = _force_ipopt_failures(
+        monkeypatch, lambda args, failed: len(failed) < 1 + ldl and "lam_x0" in args)
     traj = plan_casadi_jerk(g2, robot, grid=80)
     assert len(failed) == 1 + ldl
     after = [(w, f, mu) for w, f, mu, n in calls if n >= 1]
@@ -1131,23 +1141,7 @@ def test_a_solve_that_fails_with_the_ldl_is_repeated_with_mumps(g2, robot, g2_pl
     from delta_opt.planners import casadi_jerk as cj
     if not cj.nlp.uses_ldl(None):
         pytest.skip("no C compiler: IPOPT uses MUMPS")
-    run, get_solver = cj._run, cj.nlp.get_solver
-    failed, calls = [], []
-
-    def failing(solver, args):
-        sol, status, it, dt = run(solver, args)
-        if not failed:
-            failed.append(status)
-            return sol, "Maximum_Iterations_Exceeded", it, dt
-        return sol, status, it, dt
-
-    def recording(N, m, opts, reg, warm=False, fallback=False, keep=None, mumps=False):
-        calls.append((warm, fallback, mumps, bool(failed)))
-        return get_solver(N, m, opts, reg, warm=warm, fallback=fallback, keep=keep,
-                          mumps=mumps)
-
-    monkeypatch.setattr(cj, "_run", failing)
-    monkeypatch.setattr(cj.nlp, "get_solver", recording)
+    failed, calls = _force_ipopt_failures(monkeypatch, lambda args, failed: not failed)
     traj = plan_casadi_jerk(g2, robot, grid=80)
     first = next(c for c in calls if not c[3])
     retry = next(c for c in calls if c[3])
