@@ -65,7 +65,8 @@ def ipopt_options() -> dict[str, Any]:
             # IPOPT would scale MA27's matrices with HSL's MC19, which the library lacks;
             # the NLP is scaled already (variables by the warm start, rows by the limits)
             "ipopt.linear_system_scaling": "none",
-            # the library asks for exactly the storage it needs
+            # no extra room on top of the storage the library asks for (it asks again,
+            # INFO(1) = -3 or -4, where a factor needs more)
             "ipopt.ma27_la_init_factor": 1.0, "ipopt.ma27_liw_init_factor": 1.0}
 
 

@@ -123,9 +123,9 @@ duration, peak ṡ, peak |s̈|, peak |u|), constraints by the limits; exact Hess
 (derived per interval and mapped, see :mod:`._casadi_nlp`), tol 1e-8,
 "monotone" μ for a cold start and "adaptive" μ from 1e-6 for the re-solves.  IPOPT's
 linear systems are factorized by delta_opt's own sparse LDLᵀ (:mod:`._kkt`): MUMPS's
-multifrontal overhead made its factorizations 5-7x slower on these very sparse KKT
+multifrontal overhead made its factorizations about 7x slower on these very sparse KKT
 matrices (seed ``waypoints`` arc path, N = 896: 9 against 1.3 ms), with the same
-iterates; a solve that fails is retried with MUMPS, which also serves where no C
+iterates; a solve that fails is repeated with MUMPS, which also serves where no C
 compiler is found (or with ``DELTA_OPT_KKT=mumps``).  Every
 interval's duration is bounded below by half the time the velocity limit allows for it
 (:func:`_duration_floor`, inactive at a certified optimum), which keeps a cold solve from
