@@ -876,6 +876,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
     keep = _keep_rows(lay, rows if rho <= _COLD_RHO else None, nodes, v0, jets)
     solver = None                  # the cold-start solver, built when first needed
     build_time = 0.0
+
+    def solver_for(options: dict[str, Any], **kw: Any) -> Any:
+        # the cached solver for this grid and the current rows; a build is timed
+        nonlocal build_time
+        tb = time.perf_counter()
+        out, _, built = nlp.get_solver(N, m, options, regularisation, keep=keep, **kw)
+        build_time += time.perf_counter() - tb if built else 0.0
+        return out
     sel = nlp.row_order(lay, keep)
     left_out = keep.size - len(sel)
 
@@ -915,16 +923,11 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         args: dict[str, Any] = {"x0": np.minimum(x, ub), "p": p, "lbx": lbx, "ubx": ub,
                                 "lbg": lbg[sel], "ubg": ubg[sel]}
         if lam is None and solver is None:
-            tb = time.perf_counter()
-            solver, _, built = nlp.get_solver(N, m, cold_opts, regularisation, keep=keep)
-            build_time += time.perf_counter() - tb if built else 0.0
+            solver = solver_for(cold_opts)
         slv = solver
         if lam is not None:
             if warm_solver is None:
-                tb = time.perf_counter()
-                warm_solver, _, built = nlp.get_solver(N, m, opts, regularisation, warm=True,
-                                                       keep=keep)
-                build_time += time.perf_counter() - tb if built else 0.0
+                warm_solver = solver_for(opts, warm=True)
             slv = warm_solver
             args.update(lam_x0=lam[0], lam_g0=lam[1][sel])
         x_start, lam_start = x, lam
@@ -933,24 +936,21 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
         solves.append({"status": status, "iterations": it, "time": dt, "stretch": rho,
                        "warm": lam is not None})
         x = np.asarray(sol["x"]).ravel()
-        if (status not in _OK or not np.all(np.isfinite(x))) and nlp.uses_ldl(opts):
+        if _failed(status, x) and nlp.uses_ldl(opts):
             # the LDLᵀ's iterates differ from MUMPS's by round-off, and on an
             # ill-conditioned cold solve round-off can decide whether IPOPT converges
             # (measured: bench_random irb360 random-limit task 6, grid 96, from TOPP-RA:
             # the two runs agree for 21 iterations, then IPOPT stops at 1000 with the
             # LDLᵀ and converges with MUMPS): the same solve again with MUMPS
-            tb = time.perf_counter()
-            same, _, built = nlp.get_solver(N, m, opts if lam is not None else cold_opts,
-                                            regularisation, warm=lam is not None,
-                                            keep=keep, mumps=True)
-            build_time += time.perf_counter() - tb if built else 0.0
+            same = solver_for(opts if lam is not None else cold_opts, warm=lam is not None,
+                              mumps=True)
             sol, status2, it, dt = _run(same, args)
             iterations += it
             solves.append({"status": status2, "iterations": it, "time": dt,
                            "mumps_after": status})
             x = np.asarray(sol["x"]).ravel()
             status = status2
-        if left_out and (status not in _OK or not np.all(np.isfinite(x))):
+        if left_out and _failed(status, x):
             # without rows the optimum needs, the NLP can be unbounded: every row back,
             # and the same start again
             keep = np.ones_like(keep)
@@ -960,18 +960,14 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             solves[-1]["rows_added"] = "all"
             x = x_start
             continue
-        if status not in _OK or not np.all(np.isfinite(x)):
+        if _failed(status, x):
             # IPOPT can end in a point of local infeasibility (measured: irb360, g2
             # Adept path, grid 40, from the TOPP-RA guess): retry once from the same
             # start with the other barrier strategy and no multipliers: adaptive μ
             # after a cold start, the cold solver's monotone μ after a warm one
             # (measured: a random 5-point path with 0.12 mm blends, grid 48, round 2:
             # 1000 iterations warm, 1000 adaptive without multipliers, 109 cold)
-            tb = time.perf_counter()
-            alt, _, built = nlp.get_solver(N, m, opts, regularisation,
-                                           fallback=lam_start is None, keep=keep,
-                                           mumps=True)
-            build_time += time.perf_counter() - tb if built else 0.0
+            alt = solver_for(opts, fallback=lam_start is None, mumps=True)
             args.update(x0=x_start)
             args.pop("lam_x0", None)
             args.pop("lam_g0", None)
@@ -980,7 +976,7 @@ def _solve_grid(path: JointPath, robot: Any, limits: Array, pieces: Array, stops
             solves.append({"status": status2, "iterations": it, "time": dt,
                            "fallback_after": status})
             x = np.asarray(sol["x"]).ravel()
-            if status2 not in _OK or not np.all(np.isfinite(x)):
+            if _failed(status2, x):
                 raise _RoundError(f"IPOPT failed on grid {N} (certify round {rnd}; "
                                   f"first attempt: {status})", status=status2,
                                   best=_try_traj(path, nodes, x, sc, lay), round_optimum=traj)
@@ -1198,6 +1194,11 @@ def _map_duals(nodes_c: Array, lam_x: Array, lam_g: Array, nodes: Array,
     lx = lay.join(h[k] * rk, u[k] * rk, w[k] * rk, v[j] * rj, a[j] * rj, phi[:, k] * rk)
     lg = (lam_g.reshape(Nc, lay_c.ng)[k] * rk[:, None]).ravel()
     return lx, lg
+
+
+def _failed(status: str, x: Array) -> bool:
+    """Whether an IPOPT call failed: a status other than success, or a non-finite x."""
+    return status not in _OK or not bool(np.all(np.isfinite(x)))
 
 
 def _run(solver: Any, args: dict[str, Any]) -> tuple[Any, str, int, float]:
